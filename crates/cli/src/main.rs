@@ -1,6 +1,15 @@
-//! The `glidepath` binary.
+//! The `glidepath` binary: one file per subcommand, all logic in the library crates.
 
 use clap::{Parser, Subcommand};
+
+mod demo;
+mod eval;
+mod live;
+mod match_cmd;
+mod refs;
+mod run;
+mod sim;
+mod track;
 
 /// Vision-based runway detection and land/abort monitor for fixed-wing UAVs.
 #[derive(Parser)]
@@ -11,9 +20,35 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Generate a small simulated approach, run the monitor on it and print the evaluation.
+    Demo(demo::Args),
+    /// Evaluate results against truth, per distance bin (the seed paper's Table I).
+    Eval(eval::Args),
+    /// Run the monitor on live telemetry and frames (MAVLink, X-Plane, video, network).
+    Live(live::Args),
+    /// Match two images with SIFT and estimate their homography.
+    Match(match_cmd::Args),
+    /// Build a reference library from a prior flight.
+    Refs(refs::Args),
+    /// Run the monitor on a recorded or simulated scenario.
+    Run(run::Args),
+    /// Render a synthetic approach scenario with exact truth.
+    Sim(sim::Args),
+    /// Track a box through a frame sequence.
+    Track(track::Args),
+}
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
-    match cli.command {}
+    match cli.command {
+        Command::Demo(a) => demo::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::Live(a) => live::run(a),
+        Command::Match(a) => match_cmd::run(a),
+        Command::Refs(a) => refs::run(a),
+        Command::Run(a) => run::run(a),
+        Command::Sim(a) => sim::run(a),
+        Command::Track(a) => track::run(a),
+    }
 }
