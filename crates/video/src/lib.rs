@@ -1,1 +1,23 @@
-//! glidepath-video.
+//! glidepath-video: H.264/MP4 flights in, annotated review video out.
+//!
+//! - [`VideoReader`] demuxes an MP4 file (the `mp4` crate) and decodes its H.264
+//!   track (OpenH264, built from source by cargo), yielding [`VideoFrame`]s in
+//!   presentation order with timestamps taken from the container.
+//! - [`VideoWriter`] encodes RGB frames with OpenH264 and muxes them into an MP4
+//!   file with the timestamps given.
+//! - [`annotate`] draws the monitor's state onto a frame (the seed paper's Fig. 6),
+//!   and [`AnnotateSink`] sends annotated frames to an MP4 file or a PNG directory.
+
+mod error;
+mod reader;
+mod sink;
+mod writer;
+mod yuv;
+
+pub mod annotate;
+pub mod font;
+
+pub use error::VideoError;
+pub use reader::{VideoFrame, VideoReader};
+pub use sink::AnnotateSink;
+pub use writer::{VideoWriter, WriterOptions};

@@ -1,0 +1,79 @@
+//! Where annotated frames go: `--annotate out.mp4` or `--annotate DIR`.
+
+use std::path::{Path, PathBuf};
+
+use image::RgbImage;
+
+use crate::{VideoError, VideoWriter};
+
+/// The destination of annotated frames.
+pub enum AnnotateSink {
+    /// An H.264 MP4 file.
+    Video(VideoWriter),
+    /// A directory of PNG frames named `000000.png`, `000001.png`, ...
+    Frames {
+        /// The directory.
+        dir: PathBuf,
+        /// Frames written so far.
+        written: u64,
+    },
+}
+
+impl AnnotateSink {
+    /// A target ending in `.mp4` (any case) is a video file, anything else a PNG
+    /// directory (created if missing). `fps` is the nominal rate of a video.
+    pub fn create(
+        target: impl AsRef<Path>,
+        width: u32,
+        height: u32,
+        fps: f64,
+    ) -> Result<AnnotateSink, VideoError> {
+        let target = target.as_ref();
+        let is_mp4 = target
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("mp4"));
+        if is_mp4 {
+            Ok(AnnotateSink::Video(VideoWriter::create(
+                target, width, height, fps,
+            )?))
+        } else {
+            std::fs::create_dir_all(target).map_err(|source| VideoError::Io {
+                path: target.to_path_buf(),
+                source,
+            })?;
+            Ok(AnnotateSink::Frames {
+                dir: target.to_path_buf(),
+                written: 0,
+            })
+        }
+    }
+
+    /// Writes one annotated frame with frame number `index`, shown at `time_s`.
+    pub fn write(&mut self, index: u64, image: &RgbImage, time_s: f64) -> Result<(), VideoError> {
+        match self {
+            AnnotateSink::Video(w) => w.write(image, time_s),
+            AnnotateSink::Frames { dir, written } => {
+                let path = dir.join(format!("{index:06}.png"));
+                image.save(&path).map_err(|e| VideoError::Image {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })?;
+                *written += 1;
+                Ok(())
+            }
+        }
+    }
+
+    /// Finishes the output (writes the MP4 index) and returns where it went.
+    pub fn finish(self) -> Result<PathBuf, VideoError> {
+        match self {
+            AnnotateSink::Video(w) => {
+                let path = w.path().to_path_buf();
+                w.finish()?;
+                Ok(path)
+            }
+            AnnotateSink::Frames { dir, .. } => Ok(dir),
+        }
+    }
+}
