@@ -9,7 +9,7 @@ use crate::{VideoError, VideoWriter};
 /// The destination of annotated frames.
 pub enum AnnotateSink {
     /// An H.264 MP4 file.
-    Video(VideoWriter),
+    Video(Box<VideoWriter>),
     /// A directory of PNG frames named `000000.png`, `000001.png`, ...
     Frames {
         /// The directory.
@@ -34,9 +34,9 @@ impl AnnotateSink {
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case("mp4"));
         if is_mp4 {
-            Ok(AnnotateSink::Video(VideoWriter::create(
+            Ok(AnnotateSink::Video(Box::new(VideoWriter::create(
                 target, width, height, fps,
-            )?))
+            )?)))
         } else {
             std::fs::create_dir_all(target).map_err(|source| VideoError::Io {
                 path: target.to_path_buf(),
