@@ -106,27 +106,17 @@ impl VideoReader {
         };
         let file = File::open(&path).map_err(io_err)?;
         let file_len = file.metadata().map_err(io_err)?.len();
-        let header_reader = BufReader::new(file.try_clone().map_err(io_err)?);
-        // The mp4 crate parses box trees; guard against a panic on hostile input.
+        // Find the top-level boxes ourselves and hand the parser only ftyp + moov:
+        // a truncated or damaged media box (mdat) then cannot stop the index from
+        // being read, and samples before the damage stay decodable.
+        let mut scan = BufReader::new(file.try_clone().map_err(io_err)?);
+        let index = top_level_index(&path, &mut scan, file_len)?;
+        let index_len = index.len() as u64;
         let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            mp4::Mp4Reader::read_header(header_reader, file_len)
+            mp4::Mp4Reader::read_header(std::io::Cursor::new(index), index_len)
         }))
-        .map_err(|_| {
-            container_err(
-                &path,
-                "the MP4 parser failed on this file (damaged box tree)",
-            )
-        })?
-        .map_err(|e| {
-            let hint = match e {
-                mp4::Error::BoxNotFound(mp4::BoxType::MoovBox) => {
-                    " (no index: the file may be truncated before its moov box was written)"
-                }
-                _ => "",
-            };
-            container_err(&path, format!("{e}{hint}"))
-        })?;
-
+        .map_err(|_| container_err(&path, "the MP4 parser failed on this file (damaged index)"))?
+        .map_err(|e| container_err(&path, format!("damaged index (moov box): {e}")))?;
         let movie_timescale = parsed.moov.mvhd.timescale;
         let mut track_desc = Vec::new();
         let mut chosen = None;
@@ -401,6 +391,118 @@ fn to_rgb(yuv: &openh264::decoder::DecodedYUV<'_>) -> Option<RgbImage> {
     let mut buf = vec![0u8; w * h * 3];
     yuv.write_rgb8(&mut buf);
     RgbImage::from_raw(u32::try_from(w).ok()?, u32::try_from(h).ok()?, buf)
+}
+
+/// Reads the top-level boxes of the file and returns the bytes of its `ftyp` and
+/// `moov` boxes, concatenated. Errors name what is missing.
+fn top_level_index(
+    path: &Path,
+    r: &mut BufReader<File>,
+    file_len: u64,
+) -> Result<Vec<u8>, VideoError> {
+    let mut pos = 0u64;
+    let mut ftyp: Option<Vec<u8>> = None;
+    let mut moov: Option<Vec<u8>> = None;
+    let mut truncated_box: Option<String> = None;
+    let mut fragmented = false;
+    let read_at = |r: &mut BufReader<File>, at: u64, buf: &mut [u8]| -> std::io::Result<()> {
+        r.seek(SeekFrom::Start(at))?;
+        r.read_exact(buf)
+    };
+    while pos + 8 <= file_len {
+        let mut hdr = [0u8; 8];
+        read_at(r, pos, &mut hdr)
+            .map_err(|e| container_err(path, format!("box header at byte {pos}: {e}")))?;
+        let size32 = u32::from_be_bytes([hdr[0], hdr[1], hdr[2], hdr[3]]);
+        let name = [hdr[4], hdr[5], hdr[6], hdr[7]];
+        let name_s: String = name
+            .iter()
+            .map(|&b| if b.is_ascii_graphic() { b as char } else { '?' })
+            .collect();
+        let (size, header_len) = match size32 {
+            0 => (file_len - pos, 8),
+            1 => {
+                let mut big = [0u8; 8];
+                read_at(r, pos + 8, &mut big).map_err(|e| {
+                    container_err(path, format!("box '{name_s}' at byte {pos}: {e}"))
+                })?;
+                (u64::from_be_bytes(big), 16)
+            }
+            n => (u64::from(n), 8),
+        };
+        if size < header_len {
+            return Err(container_err(
+                path,
+                format!("box '{name_s}' at byte {pos} has an impossible size {size}"),
+            ));
+        }
+        let end = pos.saturating_add(size);
+        if end > file_len {
+            truncated_box = Some(format!(
+                "box '{name_s}' at byte {pos} claims {size} bytes, the file ends {} bytes into it",
+                file_len - pos
+            ));
+        }
+        match &name {
+            b"ftyp" | b"moov" => {
+                if end > file_len {
+                    return Err(container_err(
+                        path,
+                        format!(
+                            "the file is truncated: {}",
+                            truncated_box.unwrap_or_default()
+                        ),
+                    ));
+                }
+                if size > 512 << 20 {
+                    return Err(container_err(
+                        path,
+                        format!("box '{name_s}' of {size} bytes is too large"),
+                    ));
+                }
+                let mut buf = vec![0u8; size as usize];
+                read_at(r, pos, &mut buf).map_err(|e| {
+                    container_err(path, format!("box '{name_s}' at byte {pos}: {e}"))
+                })?;
+                if name == *b"ftyp" {
+                    ftyp = Some(buf);
+                } else {
+                    moov = Some(buf);
+                }
+            }
+            b"moof" => fragmented = true,
+            _ => {}
+        }
+        if end >= file_len {
+            break;
+        }
+        pos = end;
+    }
+    if fragmented {
+        return Err(container_err(
+            path,
+            "fragmented MP4 (moof boxes) is not supported; remux it with `ffmpeg -i IN -c copy -movflags +faststart OUT.mp4`",
+        ));
+    }
+    let Some(moov) = moov else {
+        let why = match truncated_box {
+            Some(t) => format!(
+                "no index (moov box): the file is truncated ({t}) before its index was written"
+            ),
+            None => "no index (moov box) found".to_string(),
+        };
+        return Err(container_err(path, why));
+    };
+    let mut out = ftyp.unwrap_or_else(|| {
+        // A minimal ftyp so that the parser accepts a file that lacks one.
+        let mut f = Vec::new();
+        f.extend_from_slice(&16u32.to_be_bytes());
+        f.extend_from_slice(b"ftypisom");
+        f.extend_from_slice(&0u32.to_be_bytes());
+        f
+    });
+    out.extend_from_slice(&moov);
+    Ok(out)
 }
 
 /// Flattens the sample table of `trak` with every index checked.
