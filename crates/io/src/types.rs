@@ -175,3 +175,20 @@ pub struct ResultRow {
     /// Inlier matches of the winning reference.
     pub inliers: Option<usize>,
 }
+
+/// `scenario.json`: what kind of approach a scenario is.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScenarioInfo {
+    /// `clear`, `difficult` or `crosswind` (the seed paper's Table I columns);
+    /// other labels are kept as written.
+    pub label: String,
+    /// Approach profile, free text (for example `"standard"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile: Option<String>,
+    /// Weather, free text (for example `"rain"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weather: Option<String>,
+    /// Random seed the scenario was made with.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+}
