@@ -343,3 +343,69 @@ fn garbage_slice_data_never_passes_silently_as_the_source() {
         }
     }
 }
+
+#[test]
+fn ffmpeg_reads_our_files_with_our_timestamps() {
+    // Our muxer checked by an independent demuxer and decoder.
+    let dir = temp_dir("ours-by-ffmpeg");
+    let path = dir.join("ours.mp4");
+    let (w, h) = (160, 120);
+    let times = [0.4, 0.44, 0.5, 0.9, 0.933, 1.2, 1.25, 1.3];
+    let src: Vec<RgbImage> = (0..times.len() as u32)
+        .map(|k| textured_frame(w, h, k))
+        .collect();
+    let mut writer = glidepath_video::VideoWriter::create(&path, w, h, 25.0).unwrap();
+    for (f, &t) in src.iter().zip(&times) {
+        writer.write(f, t).unwrap();
+    }
+    writer.finish().unwrap();
+    let out = Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-select_streams",
+            "v:0",
+            "-show_entries",
+            "frame=pts_time",
+            "-of",
+            "csv=p=0",
+        ])
+        .arg(&path)
+        .output()
+        .expect("ffprobe (part of ffmpeg) must be installed");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got: Vec<f64> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.trim().trim_end_matches(',').parse().unwrap())
+        .collect();
+    assert_eq!(got.len(), times.len(), "{got:?}");
+    for (g, t) in got.iter().zip(times) {
+        assert!((g - t).abs() < 1e-4, "ffprobe says {g}, we wrote {t}");
+    }
+    let dec = dir.join("dec");
+    std::fs::create_dir_all(&dec).unwrap();
+    run_ffmpeg(&[
+        "-i",
+        path.to_str().unwrap(),
+        "-fps_mode",
+        "passthrough",
+        "-pix_fmt",
+        "rgb24",
+        dec.join("%06d.png").to_str().unwrap(),
+    ]);
+    for (k, s) in src.iter().enumerate() {
+        let theirs = image::open(dec.join(format!("{:06}.png", k + 1)))
+            .unwrap()
+            .to_rgb8();
+        let p = psnr(&theirs, s);
+        assert!(
+            p > 30.0,
+            "frame {k}: ffmpeg's decode of our file at {p:.2} dB"
+        );
+    }
+}

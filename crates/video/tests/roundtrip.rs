@@ -50,3 +50,61 @@ fn synthetic_round_trip_keeps_psnr_and_timestamps() {
     );
     assert!(worst > MIN_PSNR_DB, "worst PSNR {worst:.2} dB");
 }
+
+#[test]
+fn irregular_timestamps_and_late_start_survive_the_round_trip() {
+    let dir = temp_dir("vfr-rt");
+    let path = dir.join("vfr.mp4");
+    let (w, h) = (96, 64);
+    // Starts at 2.5 s, gaps from 10 ms to 400 ms.
+    let times = [2.5, 2.51, 2.55, 2.95, 3.0, 3.033_333, 3.2, 3.21, 3.61, 3.65];
+    let mut writer = VideoWriter::create(&path, w, h, 25.0).unwrap();
+    for (k, &t) in times.iter().enumerate() {
+        writer.write(&textured_frame(w, h, k as u32), t).unwrap();
+    }
+    writer.finish().unwrap();
+    let reader = VideoReader::open(&path).unwrap();
+    let got: Vec<f64> = reader.map(|f| f.unwrap().time_s).collect();
+    assert_eq!(got.len(), times.len());
+    for (g, t) in got.iter().zip(times) {
+        assert!(
+            (g - t).abs() <= 0.5 / 90_000.0 + 1e-9,
+            "read {g}, wrote {t}"
+        );
+    }
+}
+
+#[test]
+fn writer_rejects_bad_input_with_clear_errors() {
+    let dir = temp_dir("bad-writer");
+    assert!(VideoWriter::create(dir.join("odd.mp4"), 101, 64, 30.0).is_err());
+    assert!(VideoWriter::create(dir.join("fps.mp4"), 64, 64, 0.0).is_err());
+    let mut w = VideoWriter::create(dir.join("ok.mp4"), 64, 48, 30.0).unwrap();
+    let e = w.write(&image::RgbImage::new(32, 48), 0.0).unwrap_err();
+    assert!(e.to_string().contains("32x48"), "{e}");
+    w.write(&textured_frame(64, 48, 0), 1.0).unwrap();
+    let e = w.write(&textured_frame(64, 48, 1), 1.0).unwrap_err();
+    assert!(e.to_string().contains("not later"), "{e}");
+    let e = w.write(&textured_frame(64, 48, 1), f64::NAN).unwrap_err();
+    assert!(e.to_string().contains("frame 1"), "{e}");
+    w.finish().unwrap();
+}
+
+#[test]
+fn annotate_sink_writes_mp4_or_png_directory() {
+    use glidepath_video::AnnotateSink;
+    let dir = temp_dir("sink");
+    let (w, h) = (64, 48);
+    let mut video = AnnotateSink::create(dir.join("out.MP4"), w, h, 10.0).unwrap();
+    let mut pngs = AnnotateSink::create(dir.join("frames"), w, h, 10.0).unwrap();
+    for k in 0..5u32 {
+        let f = textured_frame(w, h, k);
+        video.write(u64::from(k), &f, f64::from(k) / 10.0).unwrap();
+        pngs.write(u64::from(k), &f, f64::from(k) / 10.0).unwrap();
+    }
+    let v = video.finish().unwrap();
+    assert_eq!(VideoReader::open(&v).unwrap().count(), 5);
+    let d = pngs.finish().unwrap();
+    let back = image::open(d.join("000003.png")).unwrap().to_rgb8();
+    assert_eq!(back, textured_frame(w, h, 3));
+}
