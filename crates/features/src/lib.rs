@@ -6,7 +6,16 @@
 //! - [`match_descriptors`]: k-NN (k = 2) with Lowe's ratio test and optional mutual check
 //! - [`find_homography`]: robust homography with an inlier mask
 
-use image::GrayImage;
+// Index loops mirror the reference formulas; negated comparisons deliberately treat NaN as failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod homography;
+pub mod matching;
+pub mod sift;
+
+pub use homography::find_homography;
+pub use matching::match_descriptors;
+pub use sift::{Sift, SiftParams};
 
 /// Errors of this crate.
 #[derive(Debug, thiserror::Error)]
@@ -30,39 +39,6 @@ pub struct Roi {
     pub x1: u32,
     /// Bottom, exclusive.
     pub y1: u32,
-}
-
-/// SIFT options; the defaults are OpenCV's.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SiftParams {
-    /// Layers per octave (OpenCV `nOctaveLayers`), 3.
-    pub n_octave_layers: usize,
-    /// Contrast threshold, 0.04.
-    pub contrast_threshold: f32,
-    /// Edge threshold, 10.
-    pub edge_threshold: f32,
-    /// Base σ, 1.6.
-    pub sigma: f32,
-    /// Whether to start with a 2×-upsampled octave (OpenCV does), true.
-    pub upsample: bool,
-    /// Keep only the strongest N keypoints, if set.
-    pub max_features: Option<usize>,
-    /// Worker threads for rayon (1 = single-threaded).
-    pub threads: usize,
-}
-
-impl Default for SiftParams {
-    fn default() -> Self {
-        Self {
-            n_octave_layers: 3,
-            contrast_threshold: 0.04,
-            edge_threshold: 10.0,
-            sigma: 1.6,
-            upsample: true,
-            max_features: None,
-            threads: 1,
-        }
-    }
 }
 
 /// A keypoint, in the input image's pixels (OpenCV conventions).
@@ -91,34 +67,6 @@ pub struct Features {
     pub descriptors: Vec<[u8; 128]>,
 }
 
-/// A SIFT detector with scratch buffers reused across calls.
-#[derive(Debug, Clone, Default)]
-pub struct Sift {
-    params: SiftParams,
-}
-
-impl Sift {
-    /// A detector with these options.
-    pub fn new(params: SiftParams) -> Self {
-        Self { params }
-    }
-
-    /// The options.
-    pub fn params(&self) -> &SiftParams {
-        &self.params
-    }
-
-    /// Detects keypoints (inside `roi` if given) and computes their descriptors.
-    pub fn detect_and_compute(
-        &mut self,
-        image: &GrayImage,
-        roi: Option<Roi>,
-    ) -> Result<Features, FeatureError> {
-        let _ = (image, roi);
-        Err(FeatureError::BadImage("SIFT not implemented yet".into()))
-    }
-}
-
 /// A match between descriptor `query` of the first set and `train` of the second.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Match {
@@ -128,18 +76,6 @@ pub struct Match {
     pub train: usize,
     /// L2 distance between the descriptors.
     pub distance: f32,
-}
-
-/// Brute-force L2 2-NN matching with Lowe's ratio test (`ratio`, e.g. 0.75) and,
-/// if `mutual`, a cross check.
-pub fn match_descriptors(
-    query: &[[u8; 128]],
-    train: &[[u8; 128]],
-    ratio: f32,
-    mutual: bool,
-) -> Vec<Match> {
-    let _ = (query, train, ratio, mutual);
-    Vec::new()
 }
 
 /// Options for robust homography estimation.
@@ -175,12 +111,18 @@ pub struct Homography {
     pub inliers: Vec<bool>,
 }
 
-/// Robustly estimates the homography mapping `src[i]` to `dst[i]`.
-pub fn find_homography(
-    src: &[[f64; 2]],
-    dst: &[[f64; 2]],
-    params: &RansacParams,
-) -> Result<Homography, FeatureError> {
-    let _ = (src, dst, params);
-    Err(FeatureError::NoHomography("not implemented yet".into()))
+/// RGB to 8-bit gray with OpenCV's weights (`cvtColor(..., COLOR_RGB2GRAY)`:
+/// 0.299 R + 0.587 G + 0.114 B in 14-bit fixed point), so keypoints agree with OpenCV's.
+/// (`image`'s own `to_luma8` uses Rec. 709 weights, which shifts SIFT's results.)
+pub fn rgb_to_gray(img: &image::RgbImage) -> image::GrayImage {
+    let (w, h) = img.dimensions();
+    let data = img
+        .as_raw()
+        .chunks_exact(3)
+        .map(|p| {
+            let v = u32::from(p[0]) * 4899 + u32::from(p[1]) * 9617 + u32::from(p[2]) * 1868 + 8192;
+            (v >> 14).min(255) as u8
+        })
+        .collect();
+    image::GrayImage::from_raw(w, h, data).unwrap_or_else(|| image::GrayImage::new(w, h))
 }

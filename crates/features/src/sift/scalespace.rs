@@ -1,0 +1,530 @@
+//! The Gaussian scale space: the input as floats, the optional 2× upsampling, the
+//! separable Gaussian blur, and the Gaussian and difference-of-Gaussian pyramids.
+//!
+//! Semantics follow OpenCV's SIFT: pixel values in [0, 255] as `f32`, bilinear 2×
+//! upsampling with half-pixel centres, kernels of `round(8σ + 1) | 1` taps computed in
+//! double precision, reflect-101 borders, incremental blur between the levels of an
+//! octave, and each octave starting from the previous octave's level `n_octave_layers`
+//! subsampled by taking every second pixel.
+
+use rayon::prelude::*;
+
+/// A single-channel `f32` image, row-major.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Plane {
+    pub w: usize,
+    pub h: usize,
+    pub data: Vec<f32>,
+}
+
+impl Plane {
+    /// Resizes to `w × h` (contents unspecified), reusing the allocation.
+    pub fn reshape(&mut self, w: usize, h: usize) {
+        self.w = w;
+        self.h = h;
+        self.data.resize(w * h, 0.0);
+    }
+
+    /// Row `y`.
+    #[inline]
+    pub fn row(&self, y: usize) -> &[f32] {
+        &self.data[y * self.w..(y + 1) * self.w]
+    }
+
+    /// The value at `(x, y)`.
+    #[cfg(test)]
+    #[inline]
+    pub fn at(&self, x: usize, y: usize) -> f32 {
+        self.data[y * self.w + x]
+    }
+}
+
+/// OpenCV's `BORDER_REFLECT_101` index for `p` in a line of `len` pixels.
+#[inline]
+pub(crate) fn reflect101(mut p: isize, len: usize) -> usize {
+    let n = len as isize;
+    if n <= 1 {
+        return 0;
+    }
+    loop {
+        if p < 0 {
+            p = -p;
+        } else if p >= n {
+            p = 2 * n - 2 - p;
+        } else {
+            return p as usize;
+        }
+    }
+}
+
+/// Half of a normalised Gaussian kernel, `k[0]` the centre, as OpenCV's
+/// `getGaussianKernel(round(8σ+1)|1, σ, CV_32F)` (computed in f64, stored as f32).
+pub(crate) fn gaussian_kernel(sigma: f64) -> Vec<f32> {
+    let sigma = if sigma.is_finite() && sigma > 0.0 {
+        sigma
+    } else {
+        0.01
+    };
+    let ksize = (((sigma * 8.0 + 1.0).round_ties_even() as i64) | 1).max(1) as usize;
+    let r = ksize / 2;
+    let scale = -0.5 / (sigma * sigma);
+    let full: Vec<f64> = (0..ksize)
+        .map(|i| {
+            let x = i as f64 - r as f64;
+            (scale * x * x).exp()
+        })
+        .collect();
+    let sum: f64 = full.iter().sum();
+    (0..=r).map(|i| (full[r + i] / sum) as f32).collect()
+}
+
+/// Converts 8-bit gray to floats in [0, 255].
+pub(crate) fn to_float(src: &[u8], w: usize, h: usize, dst: &mut Plane) {
+    dst.reshape(w, h);
+    for (d, &s) in dst.data.iter_mut().zip(src) {
+        *d = f32::from(s);
+    }
+}
+
+/// 2× bilinear upsampling with half-pixel centres and clamped borders
+/// (OpenCV `resize(..., INTER_LINEAR)` with scale 2).
+pub(crate) fn upsample2x(src: &Plane, dst: &mut Plane) {
+    let (w, h) = (src.w, src.h);
+    let (dw, dh) = (w * 2, h * 2);
+    dst.reshape(dw, dh);
+    // Horizontal taps: dst x = 2i -> 0.25*src(i-1) + 0.75*src(i); 2i+1 -> 0.75 src(i) + 0.25 src(i+1).
+    let mut hrow_a = vec![0f32; dw];
+    let mut hrow_b = vec![0f32; dw];
+    let hup = |row: &[f32], out: &mut [f32]| {
+        for i in 0..w {
+            let c = row[i];
+            let l = row[i.saturating_sub(1)];
+            let r = row[(i + 1).min(w - 1)];
+            out[2 * i] = if i == 0 { c } else { 0.25 * l + 0.75 * c };
+            out[2 * i + 1] = if i + 1 >= w { c } else { 0.75 * c + 0.25 * r };
+        }
+    };
+    for y in 0..h {
+        // Rows 2y and 2y+1 mix src rows (y-1, y) and (y, y+1).
+        hup(src.row(y), &mut hrow_a);
+        let ya = y.saturating_sub(1);
+        let yb = (y + 1).min(h - 1);
+        hup(src.row(ya), &mut hrow_b);
+        let top = &mut dst.data[2 * y * dw..(2 * y + 1) * dw];
+        if y == 0 {
+            top.copy_from_slice(&hrow_a);
+        } else {
+            for ((t, &c), &p) in top.iter_mut().zip(&hrow_a).zip(&hrow_b) {
+                *t = 0.25 * p + 0.75 * c;
+            }
+        }
+        hup(src.row(yb), &mut hrow_b);
+        let bot = &mut dst.data[(2 * y + 1) * dw..(2 * y + 2) * dw];
+        if y + 1 >= h {
+            bot.copy_from_slice(&hrow_a);
+        } else {
+            for ((t, &c), &n) in bot.iter_mut().zip(&hrow_a).zip(&hrow_b) {
+                *t = 0.75 * c + 0.25 * n;
+            }
+        }
+    }
+}
+
+/// Halves by taking every second pixel (OpenCV `resize(..., INTER_NEAREST)` to `w/2 × h/2`).
+pub(crate) fn downsample2(src: &Plane, dst: &mut Plane) {
+    let (w, h) = (src.w / 2, src.h / 2);
+    dst.reshape(w, h);
+    for y in 0..h {
+        let s = src.row(2 * y);
+        let d = &mut dst.data[y * w..(y + 1) * w];
+        for (x, v) in d.iter_mut().enumerate() {
+            *v = s[2 * x];
+        }
+    }
+}
+
+/// Lanes processed together by the blur's inner loops.
+const BLOCK: usize = 16;
+
+/// One output row of the separable blur: vertical pass of `src` rows into `tmp`
+/// (padded by `r` each side), reflect-101 padding, then horizontal pass into `out`.
+#[inline(always)]
+fn blur_row<const FMA: bool>(
+    src: &Plane,
+    y: usize,
+    k: &[f32],
+    tmp: &mut [f32],
+    offs: &mut Vec<(usize, usize)>,
+    out: &mut [f32],
+) {
+    let w = src.w;
+    let r = k.len() - 1;
+    offs.clear();
+    for i in 1..=r {
+        let up = reflect101(y as isize - i as isize, src.h);
+        let dn = reflect101(y as isize + i as isize, src.h);
+        offs.push((up * w, dn * w));
+    }
+    let data = &src.data[..];
+    let centre = y * w;
+    let k0 = k[0];
+    let mul_add = |acc: f32, kk: f32, s: f32| {
+        if FMA {
+            kk.mul_add(s, acc)
+        } else {
+            acc + kk * s
+        }
+    };
+    // Vertical pass into tmp[r .. r + w].
+    {
+        let t = &mut tmp[r..r + w];
+        let mut x = 0;
+        while x + BLOCK <= w {
+            let mut acc = [0f32; BLOCK];
+            let c = &data[centre + x..][..BLOCK];
+            for l in 0..BLOCK {
+                acc[l] = k0 * c[l];
+            }
+            for (i, &(u, d)) in offs.iter().enumerate() {
+                let ki = k[i + 1];
+                let a = &data[u + x..][..BLOCK];
+                let b = &data[d + x..][..BLOCK];
+                for l in 0..BLOCK {
+                    acc[l] = mul_add(acc[l], ki, a[l] + b[l]);
+                }
+            }
+            t[x..x + BLOCK].copy_from_slice(&acc);
+            x += BLOCK;
+        }
+        while x < w {
+            let mut acc = k0 * data[centre + x];
+            for (i, &(u, d)) in offs.iter().enumerate() {
+                acc = mul_add(acc, k[i + 1], data[u + x] + data[d + x]);
+            }
+            t[x] = acc;
+            x += 1;
+        }
+    }
+    // Reflect-101 padding.
+    for i in 1..=r {
+        tmp[r - i] = tmp[r + reflect101(-(i as isize), w)];
+        tmp[r + w - 1 + i] = tmp[r + reflect101((w - 1 + i) as isize, w)];
+    }
+    // Horizontal pass.
+    let mut x = 0;
+    while x + BLOCK <= w {
+        let mut acc = [0f32; BLOCK];
+        let c = &tmp[x + r..][..BLOCK];
+        for l in 0..BLOCK {
+            acc[l] = k0 * c[l];
+        }
+        for i in 1..=r {
+            let ki = k[i];
+            let a = &tmp[x + r - i..][..BLOCK];
+            let b = &tmp[x + r + i..][..BLOCK];
+            for l in 0..BLOCK {
+                acc[l] = mul_add(acc[l], ki, a[l] + b[l]);
+            }
+        }
+        out[x..x + BLOCK].copy_from_slice(&acc);
+        x += BLOCK;
+    }
+    while x < w {
+        let mut acc = k0 * tmp[x + r];
+        for i in 1..=r {
+            acc = mul_add(acc, k[i], tmp[x + r - i] + tmp[x + r + i]);
+        }
+        out[x] = acc;
+        x += 1;
+    }
+}
+
+#[inline(always)]
+fn blur_rows_impl<const FMA: bool>(src: &Plane, y0: usize, k: &[f32], out: &mut [f32]) {
+    let w = src.w;
+    let r = k.len() - 1;
+    let mut tmp = vec![0f32; w + 2 * r];
+    let mut offs = Vec::with_capacity(r);
+    for (j, row) in out.chunks_exact_mut(w).enumerate() {
+        blur_row::<FMA>(src, y0 + j, k, &mut tmp, &mut offs, row);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn blur_rows_avx2(src: &Plane, y0: usize, k: &[f32], out: &mut [f32]) {
+    blur_rows_impl::<true>(src, y0, k, out)
+}
+
+fn blur_rows_generic(src: &Plane, y0: usize, k: &[f32], out: &mut [f32]) {
+    blur_rows_impl::<false>(src, y0, k, out)
+}
+
+/// Whether the AVX2 + FMA kernels can run here.
+#[inline]
+pub(crate) fn has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+fn blur_rows(src: &Plane, y0: usize, k: &[f32], out: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: the CPU supports AVX2 and FMA (checked at run time just above).
+        unsafe { blur_rows_avx2(src, y0, k, out) };
+        return;
+    }
+    blur_rows_generic(src, y0, k, out)
+}
+
+/// Separable Gaussian blur of `src` into `dst` with the half kernel `k` (reflect-101 borders).
+/// With `parallel`, rows are split over the current rayon pool.
+pub(crate) fn blur(src: &Plane, dst: &mut Plane, k: &[f32], parallel: bool) {
+    dst.reshape(src.w, src.h);
+    if src.w == 0 || src.h == 0 {
+        return;
+    }
+    let w = src.w;
+    if parallel && src.h >= 64 {
+        let rows_per = 16;
+        dst.data
+            .par_chunks_mut(w * rows_per)
+            .enumerate()
+            .for_each(|(c, out)| blur_rows(src, c * rows_per, k, out));
+    } else {
+        blur_rows(src, 0, k, &mut dst.data);
+    }
+}
+
+/// The per-level incremental σ of an octave (OpenCV `buildGaussianPyramid`): `sig[0]` = σ,
+/// `sig[i]` blurs level `i - 1` into level `i`.
+pub(crate) fn level_sigmas(sigma: f64, layers: usize) -> Vec<f64> {
+    let k = 2f64.powf(1.0 / layers as f64);
+    let mut sig = vec![sigma; layers + 3];
+    for (i, s) in sig.iter_mut().enumerate().skip(1) {
+        let prev = k.powi(i as i32 - 1) * sigma;
+        let total = prev * k;
+        *s = (total * total - prev * prev).sqrt();
+    }
+    sig
+}
+
+/// Gaussian and DoG pyramids, owned by [`crate::Sift`] and reused across calls.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Pyramid {
+    /// Octaves built.
+    pub octaves: usize,
+    /// Gaussian levels per octave (`n_octave_layers + 3`).
+    pub levels: usize,
+    /// `octaves × levels` Gaussian images.
+    pub gauss: Vec<Plane>,
+    /// `octaves × (levels - 1)` DoG images.
+    pub dog: Vec<Plane>,
+    /// Scratch: the float input.
+    input: Plane,
+    /// Scratch: the upsampled input.
+    upsampled: Plane,
+    /// Kernels of the levels (index 0: the base kernel).
+    kernels: Vec<Vec<f32>>,
+    /// Parameters the kernels were built for.
+    kernel_key: Option<(u32, usize, bool)>,
+}
+
+impl Pyramid {
+    /// Gaussian level `i` of octave `o`.
+    #[inline]
+    pub fn g(&self, o: usize, i: usize) -> &Plane {
+        &self.gauss[o * self.levels + i]
+    }
+
+    /// DoG level `i` of octave `o`.
+    #[inline]
+    pub fn d(&self, o: usize, i: usize) -> &Plane {
+        &self.dog[o * (self.levels - 1) + i]
+    }
+
+    /// Builds both pyramids from an 8-bit gray image `w × h`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn build(
+        &mut self,
+        gray: &[u8],
+        w: usize,
+        h: usize,
+        sigma: f32,
+        layers: usize,
+        upsample: bool,
+        parallel: bool,
+    ) {
+        let levels = layers + 3;
+        self.levels = levels;
+        let key = (sigma.to_bits(), layers, upsample);
+        if self.kernel_key != Some(key) {
+            let sig = level_sigmas(f64::from(sigma), layers);
+            let init = f64::from(super::params::INIT_SIGMA);
+            let s2 = f64::from(sigma) * f64::from(sigma);
+            let base = if upsample {
+                (s2 - init * init * 4.0).max(0.01).sqrt()
+            } else {
+                (s2 - init * init).max(0.01).sqrt()
+            };
+            // OpenCV computes sig_diff in f32.
+            let base = base as f32 as f64;
+            self.kernels = std::iter::once(gaussian_kernel(base))
+                .chain(sig.iter().skip(1).map(|&s| gaussian_kernel(s)))
+                .collect();
+            self.kernel_key = Some(key);
+        }
+        to_float(gray, w, h, &mut self.input);
+        let (bw, bh) = if upsample { (w * 2, h * 2) } else { (w, h) };
+        let min_side = bw.min(bh) as f64;
+        let first_octave = if upsample { -1i32 } else { 0 };
+        let n = if min_side >= 1.0 {
+            (min_side.log2() - 2.0).round_ties_even() as i32 - first_octave
+        } else {
+            0
+        };
+        let octaves = n.max(0) as usize;
+        // Never go below 1 pixel.
+        let mut octaves_ok = 0;
+        {
+            let (mut ow, mut oh) = (bw, bh);
+            for _ in 0..octaves {
+                if ow == 0 || oh == 0 {
+                    break;
+                }
+                octaves_ok += 1;
+                ow /= 2;
+                oh /= 2;
+            }
+        }
+        self.octaves = octaves_ok;
+        let total = octaves_ok * levels;
+        self.gauss.resize_with(total, Plane::default);
+        self.dog
+            .resize_with(octaves_ok * (levels - 1), Plane::default);
+        if octaves_ok == 0 {
+            return;
+        }
+        // Base level.
+        {
+            let (first, _) = self.gauss.split_at_mut(1);
+            if upsample {
+                upsample2x(&self.input, &mut self.upsampled);
+                blur(&self.upsampled, &mut first[0], &self.kernels[0], parallel);
+            } else {
+                blur(&self.input, &mut first[0], &self.kernels[0], parallel);
+            }
+        }
+        for o in 0..octaves_ok {
+            for i in 0..levels {
+                let idx = o * levels + i;
+                if idx == 0 {
+                    continue;
+                }
+                let (before, rest) = self.gauss.split_at_mut(idx);
+                if i == 0 {
+                    downsample2(&before[(o - 1) * levels + layers], &mut rest[0]);
+                } else {
+                    blur(&before[idx - 1], &mut rest[0], &self.kernels[i], parallel);
+                }
+            }
+        }
+        // DoG.
+        let gauss = &self.gauss;
+        let dogs = &mut self.dog;
+        let job = |(j, d): (usize, &mut Plane)| {
+            let o = j / (levels - 1);
+            let i = j % (levels - 1);
+            let a = &gauss[o * levels + i];
+            let b = &gauss[o * levels + i + 1];
+            d.reshape(a.w, a.h);
+            for ((v, &p), &q) in d.data.iter_mut().zip(&a.data).zip(&b.data) {
+                *v = q - p;
+            }
+        };
+        if parallel {
+            dogs.par_iter_mut().enumerate().for_each(job);
+        } else {
+            dogs.iter_mut().enumerate().for_each(job);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kernel_is_normalised_and_sized_like_opencv() {
+        let k = gaussian_kernel(1.6);
+        assert_eq!(k.len(), 8); // 15 taps
+        let s: f32 = k[0] + 2.0 * k[1..].iter().sum::<f32>();
+        assert!((s - 1.0).abs() < 1e-5);
+        assert!(k.windows(2).all(|p| p[0] > p[1]));
+    }
+
+    #[test]
+    fn reflect101_matches_opencv() {
+        assert_eq!(reflect101(-1, 5), 1);
+        assert_eq!(reflect101(-2, 5), 2);
+        assert_eq!(reflect101(5, 5), 3);
+        assert_eq!(reflect101(6, 5), 2);
+        assert_eq!(reflect101(-7, 3), 1);
+        assert_eq!(reflect101(3, 1), 0);
+    }
+
+    #[test]
+    fn blur_keeps_constant_and_mean() {
+        let mut p = Plane::default();
+        p.reshape(37, 23);
+        p.data.iter_mut().for_each(|v| *v = 7.0);
+        let mut q = Plane::default();
+        blur(&p, &mut q, &gaussian_kernel(3.0), false);
+        assert!(q.data.iter().all(|v| (v - 7.0).abs() < 1e-4));
+        // Blur agrees between serial and parallel paths and a direct 2-D convolution.
+        for (i, v) in p.data.iter_mut().enumerate() {
+            *v = ((i * 7919) % 256) as f32;
+        }
+        let k = gaussian_kernel(1.3);
+        let r = k.len() as isize - 1;
+        blur(&p, &mut q, &k, false);
+        for &(x, y) in &[(0usize, 0usize), (5, 7), (36, 22), (18, 11)] {
+            let mut acc = 0f64;
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    let sx = reflect101(x as isize + dx, p.w);
+                    let sy = reflect101(y as isize + dy, p.h);
+                    acc += f64::from(k[dx.unsigned_abs()])
+                        * f64::from(k[dy.unsigned_abs()])
+                        * f64::from(p.at(sx, sy));
+                }
+            }
+            assert!(
+                (acc as f32 - q.at(x, y)).abs() < 1e-2,
+                "{acc} {}",
+                q.at(x, y)
+            );
+        }
+    }
+
+    #[test]
+    fn upsample_matches_half_pixel_bilinear() {
+        let mut p = Plane::default();
+        p.reshape(3, 2);
+        p.data.copy_from_slice(&[0.0, 4.0, 8.0, 8.0, 12.0, 16.0]);
+        let mut q = Plane::default();
+        upsample2x(&p, &mut q);
+        assert_eq!((q.w, q.h), (6, 4));
+        // Row 0 = src row 0 horizontally upsampled.
+        assert_eq!(q.row(0), &[0.0, 1.0, 3.0, 5.0, 7.0, 8.0]);
+        // Row 1 = 0.75 row0 + 0.25 row1.
+        assert_eq!(q.at(0, 1), 2.0);
+        assert_eq!(q.row(3), &[8.0, 9.0, 11.0, 13.0, 15.0, 16.0]);
+    }
+}
