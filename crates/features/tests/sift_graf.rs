@@ -101,7 +101,10 @@ fn roi_and_budget() {
     assert!(!inside.keypoints.is_empty());
     for k in &inside.keypoints {
         let (x, y) = ((k.x + 0.5).floor(), (k.y + 0.5).floor());
-        assert!(x >= 100.0 && x < 300.0 && y >= 80.0 && y < 240.0, "{k:?}");
+        assert!(
+            (100.0..300.0).contains(&x) && (80.0..240.0).contains(&y),
+            "{k:?}"
+        );
     }
     // Keypoints well inside the region are found as on the whole image.
     let deep: Vec<_> = all
