@@ -1,0 +1,470 @@
+//! `glidepath.toml`: every tunable of the monitor, with principled defaults.
+//!
+//! Every table and key is optional; unknown keys are an error that names the
+//! key and its line, so a typo never silently falls back to a default.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::MonitorError;
+
+/// The whole monitor configuration (`glidepath.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// SIFT options for references and frames.
+    pub sift: SiftConfig,
+    /// Detection: matching, homography and geometric sanity checks.
+    pub detect: DetectConfig,
+    /// Tracking between detections.
+    pub track: TrackConfig,
+    /// The land/abort decision.
+    pub decision: DecisionConfig,
+    /// Activation and telemetry handling.
+    pub telemetry: TelemetryConfig,
+}
+
+impl Config {
+    /// Reads and validates a TOML file. Errors name the file, the key and the line.
+    pub fn from_toml_file(path: &Path) -> Result<Config, MonitorError> {
+        let text = std::fs::read_to_string(path).map_err(|e| MonitorError::Config {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml_str(&text).map_err(|e| match e {
+            MonitorError::Config { message, .. } => MonitorError::Config {
+                path: path.to_path_buf(),
+                message,
+            },
+            other => other,
+        })
+    }
+
+    /// Parses and validates TOML text (errors carry an empty path).
+    pub fn from_toml_str(text: &str) -> Result<Config, MonitorError> {
+        let cfg: Config = toml::from_str(text).map_err(|e| {
+            let mut message = e.message().to_string();
+            if let Some(span) = e.span() {
+                let line = text[..span.start.min(text.len())].lines().count().max(1);
+                let snippet = text[span.clone()].trim();
+                message = format!("line {line}: `{snippet}`: {message}");
+            }
+            MonitorError::Config {
+                path: Default::default(),
+                message,
+            }
+        })?;
+        cfg.validate().map_err(|message| MonitorError::Config {
+            path: Default::default(),
+            message,
+        })?;
+        Ok(cfg)
+    }
+
+    /// Writes the configuration as TOML (every key, with its value).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Checks ranges; the message names the key.
+    pub fn validate(&self) -> Result<(), String> {
+        fn check(ok: bool, key: &str, what: &str) -> Result<(), String> {
+            if ok {
+                Ok(())
+            } else {
+                Err(format!("key `{key}`: {what}"))
+            }
+        }
+        let s = &self.sift;
+        check(
+            (1..=8).contains(&s.n_octave_layers),
+            "sift.n_octave_layers",
+            "must be 1..=8",
+        )?;
+        check(
+            s.contrast_threshold > 0.0 && s.contrast_threshold < 1.0,
+            "sift.contrast_threshold",
+            "must be in (0, 1)",
+        )?;
+        check(s.edge_threshold > 1.0, "sift.edge_threshold", "must be > 1")?;
+        check(s.sigma > 0.0, "sift.sigma", "must be > 0")?;
+        check(
+            s.max_reference_features >= 8,
+            "sift.max_reference_features",
+            "must be >= 8",
+        )?;
+        check(
+            s.max_frame_features >= 8,
+            "sift.max_frame_features",
+            "must be >= 8",
+        )?;
+        let d = &self.detect;
+        check(
+            d.ratio > 0.0 && d.ratio <= 1.0,
+            "detect.ratio",
+            "must be in (0, 1]",
+        )?;
+        check(d.min_matches >= 4, "detect.min_matches", "must be >= 4")?;
+        check(d.min_inliers >= 4, "detect.min_inliers", "must be >= 4")?;
+        check(
+            d.min_inlier_ratio >= 0.0 && d.min_inlier_ratio <= 1.0,
+            "detect.min_inlier_ratio",
+            "must be in [0, 1]",
+        )?;
+        check(
+            d.ransac_threshold_px > 0.0,
+            "detect.ransac_threshold_px",
+            "must be > 0",
+        )?;
+        check(d.ransac_iters >= 10, "detect.ransac_iters", "must be >= 10")?;
+        check(d.roi_margin >= 0.0, "detect.roi_margin", "must be >= 0")?;
+        check(
+            d.max_frame_width >= 64,
+            "detect.max_frame_width",
+            "must be >= 64",
+        )?;
+        check(d.min_area_px >= 0.0, "detect.min_area_px", "must be >= 0")?;
+        check(
+            d.size_tolerance >= 1.0,
+            "detect.size_tolerance",
+            "must be >= 1",
+        )?;
+        check(
+            d.position_tolerance >= 0.0,
+            "detect.position_tolerance",
+            "must be >= 0",
+        )?;
+        check(
+            d.nearest_references >= 1,
+            "detect.nearest_references",
+            "must be >= 1",
+        )?;
+        let t = &self.track;
+        check(t.refine_every >= 1, "track.refine_every", "must be >= 1")?;
+        check(
+            t.min_iou >= 0.0 && t.min_iou <= 1.0,
+            "track.min_iou",
+            "must be in [0, 1]",
+        )?;
+        check(t.max_age_s > 0.0, "track.max_age_s", "must be > 0")?;
+        check(d.max_roi_px >= 64, "detect.max_roi_px", "must be >= 64")?;
+        check(t.max_box_px >= 16, "track.max_box_px", "must be >= 16")?;
+        let c = &self.decision;
+        check(
+            c.counter_limit >= 1,
+            "decision.counter_limit",
+            "must be >= 1",
+        )?;
+        check(
+            c.land_above >= 0 && c.land_above <= c.counter_limit,
+            "decision.land_above",
+            "must be in 0..=counter_limit",
+        )?;
+        check(
+            c.abort_below <= 0 && c.abort_below >= -c.counter_limit,
+            "decision.abort_below",
+            "must be in -counter_limit..=0",
+        )?;
+        check(
+            c.fresh_detection_s > 0.0,
+            "decision.fresh_detection_s",
+            "must be > 0",
+        )?;
+        check(c.box_margin >= 0.0, "decision.box_margin", "must be >= 0")?;
+        check(
+            c.max_crab_deg >= 0.0 && c.max_crab_deg < 89.0,
+            "decision.max_crab_deg",
+            "must be in [0, 89)",
+        )?;
+        let g = &self.telemetry;
+        check(g.timeout_s > 0.0, "telemetry.timeout_s", "must be > 0")?;
+        Ok(())
+    }
+}
+
+/// SIFT options (OpenCV's defaults unless noted).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SiftConfig {
+    /// Layers per octave.
+    pub n_octave_layers: usize,
+    /// Contrast threshold.
+    pub contrast_threshold: f32,
+    /// Edge threshold.
+    pub edge_threshold: f32,
+    /// Base σ.
+    pub sigma: f32,
+    /// Upsample references 2× before the first octave (OpenCV does; references are small).
+    pub upsample_references: bool,
+    /// Upsample frames 2× (off by default: 4× the work for little gain at 720p).
+    pub upsample_frames: bool,
+    /// Keypoint budget per reference (the strongest are kept).
+    pub max_reference_features: usize,
+    /// Keypoint budget per frame or frame region.
+    pub max_frame_features: usize,
+    /// Cache reference features in `refs/.glidepath-cache/` keyed by file hash and options.
+    pub cache: bool,
+}
+
+impl Default for SiftConfig {
+    fn default() -> Self {
+        Self {
+            n_octave_layers: 3,
+            contrast_threshold: 0.04,
+            edge_threshold: 10.0,
+            sigma: 1.6,
+            upsample_references: true,
+            upsample_frames: false,
+            max_reference_features: 1500,
+            max_frame_features: 1500,
+            cache: true,
+        }
+    }
+}
+
+impl SiftConfig {
+    /// The features crate's options for references (single-threaded unless `threads` > 1).
+    pub fn reference_params(&self, threads: usize) -> glidepath_features::SiftParams {
+        glidepath_features::SiftParams {
+            n_octave_layers: self.n_octave_layers,
+            contrast_threshold: self.contrast_threshold,
+            edge_threshold: self.edge_threshold,
+            sigma: self.sigma,
+            upsample: self.upsample_references,
+            max_features: Some(self.max_reference_features),
+            threads: threads.max(1),
+        }
+    }
+
+    /// The features crate's options for frames.
+    pub fn frame_params(&self, threads: usize) -> glidepath_features::SiftParams {
+        glidepath_features::SiftParams {
+            n_octave_layers: self.n_octave_layers,
+            contrast_threshold: self.contrast_threshold,
+            edge_threshold: self.edge_threshold,
+            sigma: self.sigma,
+            upsample: self.upsample_frames,
+            max_features: Some(self.max_frame_features),
+            threads: threads.max(1),
+        }
+    }
+}
+
+/// Detection: matching, homography and the sanity checks that reject absurd results.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DetectConfig {
+    /// Lowe's ratio test threshold.
+    pub ratio: f32,
+    /// Good matches the best reference needs before a homography is tried (the paper's "matches threshold").
+    pub min_matches: usize,
+    /// RANSAC inliers needed to accept a detection.
+    pub min_inliers: usize,
+    /// Fraction of good matches that must be inliers.
+    pub min_inlier_ratio: f64,
+    /// RANSAC reprojection threshold, pixels of the (possibly downscaled) frame.
+    pub ransac_threshold_px: f64,
+    /// RANSAC iterations at most.
+    pub ransac_iters: usize,
+    /// While the track is good, run SIFT only in the predicted box grown by this
+    /// fraction of its size on every side (0 disables the region of interest).
+    pub roi_margin: f64,
+    /// Frames wider than this are downscaled before SIFT (the homography is scaled back).
+    pub max_frame_width: u32,
+    /// A region of interest larger than this on its longer side is downscaled before SIFT.
+    pub max_roi_px: u32,
+    /// Smallest accepted runway polygon area, pixels.
+    pub min_area_px: f64,
+    /// With telemetry and runway.json: the detected runway may be this many times
+    /// larger or smaller than expected from the distance (GNSS is not trusted: generous).
+    pub size_tolerance: f64,
+    /// With telemetry and runway.json: the detected centre may be off the projected
+    /// runway by this fraction of the image width (0 disables the check).
+    pub position_tolerance: f64,
+    /// After a detection, match only the references nearest in distance_m to the
+    /// current estimate (this many; the full set is searched again after a miss).
+    pub nearest_references: usize,
+}
+
+impl Default for DetectConfig {
+    fn default() -> Self {
+        Self {
+            ratio: 0.75,
+            min_matches: 10,
+            min_inliers: 8,
+            min_inlier_ratio: 0.25,
+            ransac_threshold_px: 3.0,
+            ransac_iters: 2000,
+            roi_margin: 0.75,
+            max_frame_width: 1280,
+            max_roi_px: 640,
+            min_area_px: 40.0,
+            size_tolerance: 4.0,
+            position_tolerance: 0.5,
+            nearest_references: 3,
+        }
+    }
+}
+
+/// Which tracker follows the runway between detections.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackerChoice {
+    /// CSR-DCF (the paper's choice).
+    Csrt,
+    /// Kernelised correlation filter.
+    Kcf,
+    /// MOSSE.
+    Mosse,
+    /// No tracker: detect on every frame.
+    None,
+}
+
+/// Tracking between detections.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackConfig {
+    /// The tracker.
+    pub tracker: TrackerChoice,
+    /// Run SIFT every this many frames while tracking (the paper's refinement).
+    pub refine_every: u32,
+    /// When a fresh detection and the tracked box overlap less than this IoU, the
+    /// tracker restarts from the detection.
+    pub min_iou: f64,
+    /// The tracker runs on a frame downscaled so the box is at most this many pixels
+    /// on its longer side (speed; 10000 effectively disables it).
+    pub max_box_px: u32,
+    /// Drop the track when the last valid detection is older than this, seconds.
+    pub max_age_s: f64,
+}
+
+impl Default for TrackConfig {
+    fn default() -> Self {
+        Self {
+            tracker: TrackerChoice::Csrt,
+            refine_every: 10,
+            min_iou: 0.5,
+            max_box_px: 96,
+            max_age_s: 3.0,
+        }
+    }
+}
+
+/// Which decision rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DecisionMode {
+    /// The seed paper exactly: static point in box +1, outside −1, counter < 0 → ABORT.
+    Paper,
+    /// Crab-corrected flight-path point, bounded counter with hysteresis, decision
+    /// gate, and no LAND without a fresh detection.
+    Default,
+}
+
+/// What to report when the last valid detection is too old.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StaleAction {
+    /// Report ABORT.
+    Abort,
+    /// Report STANDBY (hold: no decision), keeping the counter.
+    Standby,
+}
+
+/// The land/abort decision.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DecisionConfig {
+    /// `paper` or `default`.
+    pub mode: DecisionMode,
+    /// The counter saturates at ±this (default mode), so the decision can change
+    /// within bounded time; the paper's counter is unbounded.
+    pub counter_limit: i64,
+    /// Hysteresis: LAND needs the counter at or above this.
+    pub land_above: i64,
+    /// Hysteresis: ABORT once the counter is at or below this.
+    pub abort_below: i64,
+    /// The box is grown by this fraction of its size when testing the point
+    /// (0 = the paper's plain inside test).
+    pub box_margin: f64,
+    /// LAND needs a valid SIFT detection no older than this, seconds.
+    pub fresh_detection_s: f64,
+    /// What to report when the detection is stale.
+    pub on_stale: StaleAction,
+    /// What to report on a frame that failed to decode (never LAND).
+    pub on_decode_failure: StaleAction,
+    /// Freeze the decision at this height above the landing point, metres (needs
+    /// telemetry and runway.json); negative disables.
+    pub gate_height_m: f64,
+    /// Freeze the decision at this distance to the landing point, metres; negative disables.
+    pub gate_distance_m: f64,
+    /// Correct the point for crab (track − heading) when telemetry has both.
+    pub crab_correction: bool,
+    /// Crab angles beyond this are treated as bad telemetry and not used.
+    pub max_crab_deg: f64,
+}
+
+impl Default for DecisionConfig {
+    fn default() -> Self {
+        Self {
+            mode: DecisionMode::Default,
+            counter_limit: 15,
+            land_above: 3,
+            abort_below: -3,
+            box_margin: 0.0,
+            fresh_detection_s: 1.0,
+            on_stale: StaleAction::Abort,
+            on_decode_failure: StaleAction::Standby,
+            gate_height_m: 15.0,
+            gate_distance_m: -1.0,
+            crab_correction: true,
+            max_crab_deg: 30.0,
+        }
+    }
+}
+
+/// How telemetry activates the monitor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TelemetryMode {
+    /// Active from the first frame until the first telemetry sample arrives; from
+    /// then on telemetry is expected and `landing_active` governs.
+    Auto,
+    /// STANDBY until a telemetry sample says `landing_active` (live links).
+    Required,
+    /// Ignore telemetry: active on every frame, distances unknown.
+    Ignore,
+}
+
+/// What to report during a telemetry gap.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GapAction {
+    /// Report STANDBY (hold).
+    Standby,
+    /// Report ABORT.
+    Abort,
+}
+
+/// Activation and telemetry handling.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TelemetryConfig {
+    /// `auto`, `required` or `ignore`.
+    pub mode: TelemetryMode,
+    /// A sample older than this (relative to the frame time) is a gap, seconds.
+    pub timeout_s: f64,
+    /// What to report during a gap.
+    pub on_gap: GapAction,
+}
+
+impl Default for TelemetryConfig {
+    fn default() -> Self {
+        Self {
+            mode: TelemetryMode::Auto,
+            timeout_s: 0.5,
+            on_gap: GapAction::Standby,
+        }
+    }
+}

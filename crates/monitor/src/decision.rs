@@ -1,0 +1,383 @@
+//! The land/abort decision as a pure state machine, separate from vision so it
+//! can be tested exactly.
+
+use glidepath_io::Decision;
+
+use crate::config::{DecisionConfig, DecisionMode, StaleAction};
+use crate::geometry::{point_in_box, BBox};
+
+/// What the vision and telemetry stages concluded about one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evidence {
+    /// The monitor is active (landing waypoint reached, or no telemetry at all).
+    pub active: bool,
+    /// Telemetry was expected but is missing or too old; `Some(action)` says what to report.
+    pub telemetry_gap: Option<StaleAction>,
+    /// The frame failed to decode; `Some(action)` says what to report.
+    pub decode_failure: Option<StaleAction>,
+    /// The runway box in this frame (detected or tracked), if any.
+    pub bbox: Option<BBox>,
+    /// The point tested against the box (static point in paper mode, the
+    /// crab-corrected flight-path point in default mode).
+    pub point: [f64; 2],
+    /// A valid SIFT detection happened no longer ago than `fresh_detection_s`.
+    pub fresh_detection: bool,
+    /// The aircraft is at or past the decision gate.
+    pub at_gate: bool,
+}
+
+/// The decision state carried from frame to frame.
+#[derive(Debug, Clone)]
+pub struct DecisionEngine {
+    cfg: DecisionConfig,
+    counter: i64,
+    /// Hysteresis state in default mode (LAND or ABORT).
+    state: Decision,
+    frozen: Option<Decision>,
+    was_active: bool,
+}
+
+impl DecisionEngine {
+    /// A fresh engine.
+    pub fn new(cfg: DecisionConfig) -> Self {
+        Self {
+            cfg,
+            counter: 0,
+            state: Decision::Abort,
+            frozen: None,
+            was_active: false,
+        }
+    }
+
+    /// The static-point counter.
+    pub fn counter(&self) -> i64 {
+        self.counter
+    }
+
+    /// The decision frozen at the gate, if the gate was passed.
+    pub fn frozen(&self) -> Option<Decision> {
+        self.frozen
+    }
+
+    /// Consumes one frame's evidence and returns the decision after it.
+    pub fn update(&mut self, ev: &Evidence) -> Decision {
+        if !ev.active {
+            if ev.telemetry_gap.is_none() {
+                self.was_active = false;
+            }
+            return Decision::Standby;
+        }
+        if !self.was_active {
+            // Rising edge of activation: a new approach starts from scratch.
+            self.was_active = true;
+            self.counter = 0;
+            self.state = Decision::Abort;
+            self.frozen = None;
+        }
+        match self.cfg.mode {
+            DecisionMode::Paper => self.update_paper(ev),
+            DecisionMode::Default => self.update_default(ev),
+        }
+    }
+
+    fn fail_safe(action: StaleAction) -> Decision {
+        match action {
+            StaleAction::Abort => Decision::Abort,
+            StaleAction::Standby => Decision::Standby,
+        }
+    }
+
+    fn update_paper(&mut self, ev: &Evidence) -> Decision {
+        if let Some(action) = ev.decode_failure {
+            // The paper never saw a broken frame; we never LAND on one.
+            return Self::fail_safe(action);
+        }
+        if let Some(action) = ev.telemetry_gap {
+            // Nor a telemetry gap: missing data never produces LAND.
+            return Self::fail_safe(action);
+        }
+        if let Some(b) = ev.bbox {
+            if point_in_box(ev.point, &b, 0.0) {
+                self.counter += 1;
+            } else {
+                self.counter -= 1;
+            }
+        }
+        if self.counter < 0 {
+            Decision::Abort
+        } else {
+            Decision::Land
+        }
+    }
+
+    fn update_default(&mut self, ev: &Evidence) -> Decision {
+        if let Some(action) = ev.decode_failure {
+            return Self::fail_safe(action);
+        }
+        if let Some(action) = ev.telemetry_gap {
+            return Self::fail_safe(action);
+        }
+        if let Some(f) = self.frozen {
+            return f;
+        }
+        if let Some(b) = ev.bbox {
+            let lim = self.cfg.counter_limit;
+            if point_in_box(ev.point, &b, self.cfg.box_margin) {
+                self.counter = (self.counter + 1).min(lim);
+            } else {
+                self.counter = (self.counter - 1).max(-lim);
+            }
+        }
+        match self.state {
+            Decision::Land if self.counter <= self.cfg.abort_below => self.state = Decision::Abort,
+            Decision::Abort if self.counter >= self.cfg.land_above => self.state = Decision::Land,
+            _ => {}
+        }
+        let mut out = self.state;
+        if out == Decision::Land && !ev.fresh_detection {
+            out = Self::fail_safe(self.cfg.on_stale);
+        }
+        if ev.at_gate {
+            // The decision is made here, once: LAND only if LAND is the verdict now.
+            let f = if out == Decision::Land {
+                Decision::Land
+            } else {
+                Decision::Abort
+            };
+            self.frozen = Some(f);
+            return f;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ev(bbox: Option<BBox>, point: [f64; 2]) -> Evidence {
+        Evidence {
+            active: true,
+            telemetry_gap: None,
+            decode_failure: None,
+            bbox,
+            point,
+            fresh_detection: true,
+            at_gate: false,
+        }
+    }
+
+    const B: BBox = [100.0, 100.0, 200.0, 200.0];
+    const IN: [f64; 2] = [150.0, 150.0];
+    const OUT: [f64; 2] = [250.0, 150.0];
+
+    fn paper() -> DecisionEngine {
+        DecisionEngine::new(DecisionConfig {
+            mode: DecisionMode::Paper,
+            ..Default::default()
+        })
+    }
+
+    #[test]
+    fn paper_counter_is_exact() {
+        let mut e = paper();
+        // Inactive: STANDBY, counter untouched.
+        let mut inactive = ev(Some(B), OUT);
+        inactive.active = false;
+        assert_eq!(e.update(&inactive), Decision::Standby);
+        assert_eq!(e.counter(), 0);
+        // The sequence in, in, out, out, out, no box, in, in.
+        let seq = [
+            (Some(B), IN, 1, Decision::Land),
+            (Some(B), IN, 2, Decision::Land),
+            (Some(B), OUT, 1, Decision::Land),
+            (Some(B), OUT, 0, Decision::Land),
+            (Some(B), OUT, -1, Decision::Abort),
+            (None, IN, -1, Decision::Abort),
+            (Some(B), IN, 0, Decision::Land),
+            (Some(B), IN, 1, Decision::Land),
+        ];
+        for (i, (b, p, c, d)) in seq.into_iter().enumerate() {
+            assert_eq!(e.update(&ev(b, p)), d, "frame {i}");
+            assert_eq!(e.counter(), c, "frame {i}");
+        }
+    }
+
+    #[test]
+    fn paper_counter_is_unbounded_and_ignores_staleness() {
+        let mut e = paper();
+        for _ in 0..100 {
+            e.update(&ev(Some(B), IN));
+        }
+        assert_eq!(e.counter(), 100);
+        let mut stale = ev(Some(B), IN);
+        stale.fresh_detection = false;
+        assert_eq!(e.update(&stale), Decision::Land);
+        assert_eq!(e.counter(), 101);
+    }
+
+    #[test]
+    fn default_needs_evidence_before_land_and_has_hysteresis() {
+        let cfg = DecisionConfig::default();
+        let (up, down) = (cfg.land_above, cfg.abort_below);
+        let mut e = DecisionEngine::new(cfg);
+        // Not cleared until `land_above` in-box frames.
+        for i in 1..up {
+            assert_eq!(e.update(&ev(Some(B), IN)), Decision::Abort, "frame {i}");
+        }
+        assert_eq!(e.update(&ev(Some(B), IN)), Decision::Land);
+        // One outlier frame does not flip it.
+        assert_eq!(e.update(&ev(Some(B), OUT)), Decision::Land);
+        assert_eq!(e.update(&ev(Some(B), IN)), Decision::Land);
+        // A sustained deviation does, once the counter reaches `abort_below`.
+        let mut n = 0;
+        while e.update(&ev(Some(B), OUT)) == Decision::Land {
+            n += 1;
+            assert!(n < 100);
+        }
+        assert_eq!(e.counter(), down);
+        // And coming back needs the counter to climb to `land_above` again.
+        let mut m = 0;
+        while e.update(&ev(Some(B), IN)) == Decision::Abort {
+            m += 1;
+            assert!(m < 100);
+        }
+        assert_eq!(e.counter(), up);
+    }
+
+    #[test]
+    fn default_counter_saturates() {
+        let cfg = DecisionConfig::default();
+        let lim = cfg.counter_limit;
+        let mut e = DecisionEngine::new(cfg);
+        for _ in 0..1000 {
+            e.update(&ev(Some(B), IN));
+        }
+        assert_eq!(e.counter(), lim);
+        // So an off-track turn aborts within bounded time.
+        let mut n = 0;
+        while e.update(&ev(Some(B), OUT)) == Decision::Land {
+            n += 1;
+        }
+        assert!(n as i64 <= 2 * lim);
+    }
+
+    #[test]
+    fn stale_detection_never_lands() {
+        for action in [StaleAction::Abort, StaleAction::Standby] {
+            let mut e = DecisionEngine::new(DecisionConfig {
+                on_stale: action,
+                ..Default::default()
+            });
+            for _ in 0..20 {
+                e.update(&ev(Some(B), IN));
+            }
+            let mut stale = ev(Some(B), IN);
+            stale.fresh_detection = false;
+            for _ in 0..20 {
+                let d = e.update(&stale);
+                assert_ne!(d, Decision::Land);
+                assert_eq!(
+                    d,
+                    if action == StaleAction::Abort {
+                        Decision::Abort
+                    } else {
+                        Decision::Standby
+                    }
+                );
+            }
+            // Fresh again: LAND at once (the counter was kept).
+            assert_eq!(e.update(&ev(Some(B), IN)), Decision::Land);
+        }
+    }
+
+    #[test]
+    fn decode_failure_never_lands_in_either_mode() {
+        for mode in [DecisionMode::Paper, DecisionMode::Default] {
+            for action in [StaleAction::Abort, StaleAction::Standby] {
+                let mut e = DecisionEngine::new(DecisionConfig {
+                    mode,
+                    ..Default::default()
+                });
+                for _ in 0..20 {
+                    e.update(&ev(Some(B), IN));
+                }
+                let c = e.counter();
+                let mut broken = ev(None, IN);
+                broken.decode_failure = Some(action);
+                assert_ne!(e.update(&broken), Decision::Land);
+                assert_eq!(e.counter(), c, "a broken frame is skipped");
+            }
+        }
+    }
+
+    #[test]
+    fn gate_freezes_the_decision() {
+        let mut e = DecisionEngine::new(DecisionConfig::default());
+        for _ in 0..10 {
+            e.update(&ev(Some(B), IN));
+        }
+        let mut g = ev(Some(B), IN);
+        g.at_gate = true;
+        assert_eq!(e.update(&g), Decision::Land);
+        assert_eq!(e.frozen(), Some(Decision::Land));
+        // After the gate nothing changes it, not even deviation or no detection.
+        for _ in 0..50 {
+            let mut late = ev(Some(B), OUT);
+            late.fresh_detection = false;
+            assert_eq!(e.update(&late), Decision::Land);
+        }
+        // Except a broken frame, which is never LAND.
+        let mut broken = ev(None, IN);
+        broken.decode_failure = Some(StaleAction::Standby);
+        assert_eq!(e.update(&broken), Decision::Standby);
+        assert_eq!(e.update(&ev(None, IN)), Decision::Land);
+    }
+
+    #[test]
+    fn gate_without_fresh_detection_freezes_abort() {
+        let mut e = DecisionEngine::new(DecisionConfig {
+            on_stale: StaleAction::Standby,
+            ..Default::default()
+        });
+        for _ in 0..10 {
+            e.update(&ev(Some(B), IN));
+        }
+        let mut g = ev(Some(B), IN);
+        g.at_gate = true;
+        g.fresh_detection = false;
+        assert_eq!(e.update(&g), Decision::Abort);
+        assert_eq!(e.update(&ev(Some(B), IN)), Decision::Abort);
+    }
+
+    #[test]
+    fn telemetry_gap_holds_or_aborts() {
+        for (action, want) in [
+            (StaleAction::Standby, Decision::Standby),
+            (StaleAction::Abort, Decision::Abort),
+        ] {
+            let mut e = DecisionEngine::new(DecisionConfig::default());
+            for _ in 0..10 {
+                e.update(&ev(Some(B), IN));
+            }
+            let mut gap = ev(Some(B), IN);
+            gap.telemetry_gap = Some(action);
+            assert_eq!(e.update(&gap), want);
+            assert_eq!(e.update(&ev(Some(B), IN)), Decision::Land);
+        }
+    }
+
+    #[test]
+    fn reactivation_starts_over() {
+        let mut e = DecisionEngine::new(DecisionConfig::default());
+        for _ in 0..10 {
+            e.update(&ev(Some(B), OUT));
+        }
+        assert!(e.counter() < 0);
+        let mut off = ev(None, IN);
+        off.active = false;
+        assert_eq!(e.update(&off), Decision::Standby);
+        e.update(&ev(Some(B), IN));
+        assert_eq!(e.counter(), 1);
+    }
+}

@@ -1,0 +1,433 @@
+//! Small plane-geometry helpers: polygons, boxes, homographies, and the sanity
+//! checks that reject geometrically absurd detections.
+
+/// A box `[x0, y0, x1, y1]` in pixels.
+pub type BBox = [f64; 4];
+/// A quadrilateral (near-left, far-left, far-right, near-right).
+pub type Quad = [[f64; 2]; 4];
+
+/// Applies the row-major homography `h` to `p`; `None` if the point maps to infinity
+/// or behind the projection centre (w ≤ 0 relative to the reference's own side).
+pub fn apply_homography(h: &[[f64; 3]; 3], p: [f64; 2]) -> Option<([f64; 2], f64)> {
+    let x = h[0][0] * p[0] + h[0][1] * p[1] + h[0][2];
+    let y = h[1][0] * p[0] + h[1][1] * p[1] + h[1][2];
+    let w = h[2][0] * p[0] + h[2][1] * p[1] + h[2][2];
+    if !w.is_finite() || w.abs() < 1e-12 {
+        return None;
+    }
+    let q = [x / w, y / w];
+    if q[0].is_finite() && q[1].is_finite() {
+        Some((q, w))
+    } else {
+        None
+    }
+}
+
+/// Signed area (shoelace); positive for clockwise order in image coordinates (y down).
+pub fn signed_area(q: &[[f64; 2]]) -> f64 {
+    let mut a = 0.0;
+    let n_pts = q.len();
+    for i in 0..n_pts {
+        let p = q[i];
+        let n = q[(i + 1) % n_pts];
+        a += p[0] * n[1] - n[0] * p[1];
+    }
+    0.5 * a
+}
+
+/// Whether the quadrilateral is strictly convex and simple (all turns the same sign).
+pub fn is_convex(q: &[[f64; 2]]) -> bool {
+    let mut sign = 0.0f64;
+    let n = q.len();
+    if n < 3 {
+        return false;
+    }
+    let mut winding = 0.0;
+    for i in 0..n {
+        let a = q[i];
+        let b = q[(i + 1) % n];
+        let c = q[(i + 2) % n];
+        let t1 = (b[1] - a[1]).atan2(b[0] - a[0]);
+        let t2 = (c[1] - b[1]).atan2(c[0] - b[0]);
+        let mut dt = t2 - t1;
+        while dt > std::f64::consts::PI {
+            dt -= 2.0 * std::f64::consts::PI;
+        }
+        while dt < -std::f64::consts::PI {
+            dt += 2.0 * std::f64::consts::PI;
+        }
+        winding += dt;
+        let cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+        if cross.abs() < 1e-9 {
+            return false;
+        }
+        if sign == 0.0 {
+            sign = cross.signum();
+        } else if cross.signum() != sign {
+            return false;
+        }
+    }
+    // A simple convex polygon turns exactly once (a star pentagon turns twice).
+    (winding.abs() - 2.0 * std::f64::consts::PI).abs() < 1e-6
+}
+
+/// Axis-aligned bounds of the quadrilateral.
+pub fn quad_bbox(q: &Quad) -> BBox {
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for p in q {
+        b[0] = b[0].min(p[0]);
+        b[1] = b[1].min(p[1]);
+        b[2] = b[2].max(p[0]);
+        b[3] = b[3].max(p[1]);
+    }
+    b
+}
+
+/// The box of the part of the (convex) quadrilateral inside the image
+/// `[0, w] × [0, h]`, or `None` when nothing is inside.
+pub fn visible_bbox(q: &[[f64; 2]], w: f64, h: f64) -> Option<BBox> {
+    // Sutherland–Hodgman clip of the polygon against the image rectangle.
+    let mut poly: Vec<[f64; 2]> = q.to_vec();
+    let edges: [(usize, f64, bool); 4] =
+        [(0, 0.0, true), (0, w, false), (1, 0.0, true), (1, h, false)];
+    for (axis, limit, keep_greater) in edges {
+        let inside = |p: &[f64; 2]| {
+            if keep_greater {
+                p[axis] >= limit
+            } else {
+                p[axis] <= limit
+            }
+        };
+        let mut out = Vec::with_capacity(poly.len() + 2);
+        for i in 0..poly.len() {
+            let cur = poly[i];
+            let prev = poly[(i + poly.len() - 1) % poly.len()];
+            let (ci, pi) = (inside(&cur), inside(&prev));
+            if ci != pi {
+                let t = (limit - prev[axis]) / (cur[axis] - prev[axis]);
+                let mut x = [
+                    prev[0] + t * (cur[0] - prev[0]),
+                    prev[1] + t * (cur[1] - prev[1]),
+                ];
+                x[axis] = limit;
+                out.push(x);
+            }
+            if ci {
+                out.push(cur);
+            }
+        }
+        poly = out;
+        if poly.is_empty() {
+            return None;
+        }
+    }
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for p in &poly {
+        b[0] = b[0].min(p[0]);
+        b[1] = b[1].min(p[1]);
+        b[2] = b[2].max(p[0]);
+        b[3] = b[3].max(p[1]);
+    }
+    if b[2] - b[0] <= 0.0 || b[3] - b[1] <= 0.0 {
+        None
+    } else {
+        Some(b)
+    }
+}
+
+/// Area of a box.
+pub fn bbox_area(b: &BBox) -> f64 {
+    (b[2] - b[0]).max(0.0) * (b[3] - b[1]).max(0.0)
+}
+
+/// Intersection over union of two boxes.
+pub fn iou(a: &BBox, b: &BBox) -> f64 {
+    let ix = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let iy = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let inter = ix * iy;
+    let union = bbox_area(a) + bbox_area(b) - inter;
+    if union <= 0.0 {
+        0.0
+    } else {
+        inter / union
+    }
+}
+
+/// Whether `p` lies in `b` grown by `margin` × its size on every side (boundary inside).
+pub fn point_in_box(p: [f64; 2], b: &BBox, margin: f64) -> bool {
+    let mx = (b[2] - b[0]) * margin;
+    let my = (b[3] - b[1]) * margin;
+    p[0] >= b[0] - mx && p[0] <= b[2] + mx && p[1] >= b[1] - my && p[1] <= b[3] + my
+}
+
+/// Why a candidate polygon was rejected.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reject {
+    /// A corner maps to infinity or across the horizon of the homography.
+    Degenerate,
+    /// The polygon self-intersects or is not convex.
+    NonConvex,
+    /// The polygon's orientation is mirrored relative to the reference.
+    Flipped,
+    /// Smaller than the minimum area.
+    TooSmall(f64),
+    /// Wildly larger than the image.
+    TooLarge(f64),
+    /// Nothing of it is inside the image.
+    OutsideImage,
+    /// The far edge is much wider than the near edge (a runway seen from the approach narrows).
+    Perspective,
+    /// Size disagrees with the distance from telemetry.
+    Size {
+        /// Measured width of the near edge, pixels.
+        measured_px: f64,
+        /// Expected width from distance and runway width, pixels.
+        expected_px: f64,
+    },
+    /// Position disagrees with the runway projected from the telemetry pose.
+    Position {
+        /// Distance between the detected and the projected centres, pixels.
+        offset_px: f64,
+    },
+}
+
+impl std::fmt::Display for Reject {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Reject::Degenerate => write!(f, "degenerate homography"),
+            Reject::NonConvex => write!(f, "polygon not convex"),
+            Reject::Flipped => write!(f, "polygon mirrored"),
+            Reject::TooSmall(a) => write!(f, "polygon too small ({a:.0} px²)"),
+            Reject::TooLarge(a) => write!(f, "polygon too large ({a:.0} px²)"),
+            Reject::OutsideImage => write!(f, "polygon outside the image"),
+            Reject::Perspective => write!(f, "far edge much wider than near edge"),
+            Reject::Size {
+                measured_px,
+                expected_px,
+            } => write!(
+                f,
+                "near edge {measured_px:.0} px, expected about {expected_px:.0} px from telemetry"
+            ),
+            Reject::Position { offset_px } => {
+                write!(
+                    f,
+                    "{offset_px:.0} px from the runway projected from telemetry"
+                )
+            }
+        }
+    }
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// Telemetry-independent checks of a mapped reference polygon.
+///
+/// `reference` is the polygon in the reference image and `mapped` its image in the
+/// frame; `has_corners` says whether `reference` is a runway (corners known) rather
+/// than the whole reference image.
+pub fn check_polygon(
+    reference: &Quad,
+    mapped: &Quad,
+    has_corners: bool,
+    width: f64,
+    height: f64,
+    min_area: f64,
+) -> Result<BBox, Reject> {
+    check_polygon_general(reference, mapped, has_corners, width, height, min_area)
+}
+
+/// As [`check_polygon`] for polygons of any size (a quadrilateral clipped to the
+/// part in front of the camera); the perspective test applies to quadrilaterals
+/// only and only when `has_corners`.
+pub fn check_polygon_general(
+    reference: &[[f64; 2]],
+    mapped: &[[f64; 2]],
+    has_corners: bool,
+    width: f64,
+    height: f64,
+    min_area: f64,
+) -> Result<BBox, Reject> {
+    if mapped.len() < 3 || mapped.len() != reference.len() {
+        return Err(Reject::Degenerate);
+    }
+    if mapped
+        .iter()
+        .any(|p| !p[0].is_finite() || !p[1].is_finite())
+    {
+        return Err(Reject::Degenerate);
+    }
+    if !is_convex(mapped) {
+        return Err(Reject::NonConvex);
+    }
+    let a_ref = signed_area(reference);
+    let a_map = signed_area(mapped);
+    if a_ref.signum() != a_map.signum() {
+        return Err(Reject::Flipped);
+    }
+    let area = a_map.abs();
+    if area > 16.0 * width * height {
+        return Err(Reject::TooLarge(area));
+    }
+    if has_corners && mapped.len() == 4 {
+        // near-left, far-left, far-right, near-right: near edge 3→0, far edge 1→2.
+        let near = dist(mapped[0], mapped[3]);
+        let far = dist(mapped[1], mapped[2]);
+        let near_ref = dist(reference[0], reference[3]);
+        let far_ref = dist(reference[1], reference[2]);
+        // Allow what the reference itself shows plus generous slack for roll/yaw.
+        let ref_ratio = if near_ref > 0.0 {
+            far_ref / near_ref
+        } else {
+            1.0
+        };
+        if far > near * (1.5f64).max(2.0 * ref_ratio) {
+            return Err(Reject::Perspective);
+        }
+    }
+    let vis = visible_bbox(mapped, width, height).ok_or(Reject::OutsideImage)?;
+    let vis_area = bbox_area(&vis);
+    if vis_area < min_area {
+        return Err(Reject::TooSmall(vis_area));
+    }
+    Ok(vis)
+}
+
+/// The width of the near edge (pixels) of a runway polygon.
+pub fn near_edge_px(q: &Quad) -> f64 {
+    dist(q[0], q[3])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn runway() -> Quad {
+        // A trapezoid as seen from the approach: near edge at the bottom, wider.
+        [
+            [500.0, 500.0],
+            [620.0, 300.0],
+            [660.0, 300.0],
+            [780.0, 500.0],
+        ]
+    }
+
+    #[test]
+    fn convexity() {
+        assert!(is_convex(&runway()));
+        let bow_tie = [[0.0, 0.0], [10.0, 10.0], [10.0, 0.0], [0.0, 10.0]];
+        assert!(!is_convex(&bow_tie));
+        let dart = [[0.0, 0.0], [5.0, 2.0], [10.0, 0.0], [5.0, 10.0]];
+        assert!(!is_convex(&dart));
+    }
+
+    #[test]
+    fn accepts_a_plausible_runway() {
+        let r = runway();
+        let b = check_polygon(&r, &r, true, 1280.0, 720.0, 40.0).unwrap();
+        assert_eq!(b, [500.0, 300.0, 780.0, 500.0]);
+    }
+
+    #[test]
+    fn rejects_mirror_image() {
+        let r = runway();
+        let m = [r[3], r[2], r[1], r[0]];
+        assert_eq!(
+            check_polygon(&r, &m, true, 1280.0, 720.0, 40.0),
+            Err(Reject::Flipped)
+        );
+    }
+
+    #[test]
+    fn rejects_bow_tie() {
+        let r = runway();
+        let m = [r[0], r[2], r[1], r[3]];
+        assert_eq!(
+            check_polygon(&r, &m, true, 1280.0, 720.0, 40.0),
+            Err(Reject::NonConvex)
+        );
+    }
+
+    #[test]
+    fn rejects_inverted_perspective() {
+        let r = runway();
+        // Far edge much wider than the near edge: the runway "seen from above the far end".
+        let m = [
+            [620.0, 500.0],
+            [400.0, 300.0],
+            [900.0, 300.0],
+            [660.0, 500.0],
+        ];
+        assert_eq!(
+            check_polygon(&r, &m, true, 1280.0, 720.0, 40.0),
+            Err(Reject::Perspective)
+        );
+        // Without corners (whole reference image) the test does not apply.
+        let whole = [[0.0, 0.0], [0.0, 10.0], [10.0, 10.0], [10.0, 0.0]];
+        let whole_m = [[0.0, 0.0], [0.0, 100.0], [100.0, 100.0], [100.0, 0.0]];
+        assert!(check_polygon(&whole, &whole_m, false, 1280.0, 720.0, 40.0).is_ok());
+    }
+
+    #[test]
+    fn rejects_tiny_outside_and_huge() {
+        let r = runway();
+        let tiny = [[10.0, 12.0], [11.0, 10.0], [12.0, 10.0], [13.0, 12.0]];
+        assert!(matches!(
+            check_polygon(&r, &tiny, true, 1280.0, 720.0, 40.0),
+            Err(Reject::TooSmall(_))
+        ));
+        let out = [
+            [2000.0, 900.0],
+            [2100.0, 800.0],
+            [2200.0, 800.0],
+            [2300.0, 900.0],
+        ];
+        assert_eq!(
+            check_polygon(&r, &out, true, 1280.0, 720.0, 40.0),
+            Err(Reject::OutsideImage)
+        );
+        let huge = [[-9e4, 9e4], [-1e3, -9e4], [1e3, -9e4], [9e4, 9e4]];
+        assert!(matches!(
+            check_polygon(&r, &huge, true, 1280.0, 720.0, 40.0),
+            Err(Reject::TooLarge(_))
+        ));
+    }
+
+    #[test]
+    fn clipping_and_iou() {
+        let q = [
+            [-100.0, 100.0],
+            [-100.0, -100.0],
+            [100.0, -100.0],
+            [100.0, 100.0],
+        ];
+        assert_eq!(visible_bbox(&q, 50.0, 50.0), Some([0.0, 0.0, 50.0, 50.0]));
+        let a = [0.0, 0.0, 10.0, 10.0];
+        let b = [5.0, 0.0, 15.0, 10.0];
+        assert!((iou(&a, &b) - 1.0 / 3.0).abs() < 1e-12);
+        assert!(point_in_box([10.0, 10.0], &a, 0.0));
+        assert!(!point_in_box([10.5, 10.0], &a, 0.0));
+        assert!(point_in_box([10.5, 10.0], &a, 0.1));
+    }
+
+    #[test]
+    fn homography_application() {
+        let h = [[2.0, 0.0, 1.0], [0.0, 2.0, -1.0], [0.0, 0.0, 1.0]];
+        let (p, w) = apply_homography(&h, [1.0, 1.0]).unwrap();
+        assert_eq!(p, [3.0, 1.0]);
+        assert_eq!(w, 1.0);
+        let sing = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, -1.0]];
+        assert!(apply_homography(&sing, [1.0, 5.0]).is_none());
+    }
+}

@@ -1,0 +1,358 @@
+//! The reference library: the paper's "prior knowledge", with SIFT computed once.
+
+use std::path::{Path, PathBuf};
+
+use glidepath_features::{Features, KeyPoint, Sift, SiftParams};
+use glidepath_io::{ReferenceEntry, References};
+use image::GrayImage;
+
+use crate::geometry::{is_convex, Quad};
+use crate::MonitorError;
+
+/// Fewest keypoints a reference must have to be usable.
+pub const MIN_REFERENCE_KEYPOINTS: usize = 8;
+
+/// One usable reference image with its features.
+#[derive(Debug, Clone)]
+pub struct Reference {
+    /// Index in `references.json`.
+    pub index: usize,
+    /// The image file, relative to `refs/`.
+    pub file: String,
+    /// Distance to the landing point when it was taken, metres, or -1.
+    pub distance_m: f64,
+    /// The runway polygon in the reference (or the whole image when `has_corners` is false).
+    pub corners: Quad,
+    /// Whether `corners` came from references.json.
+    pub has_corners: bool,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// SIFT keypoints and descriptors.
+    pub features: Features,
+}
+
+/// All usable references, and what was wrong with the others.
+#[derive(Debug, Clone)]
+pub struct ReferenceLibrary {
+    /// The usable references, in references.json order.
+    pub references: Vec<Reference>,
+    /// One message per reference left out, naming it.
+    pub problems: Vec<String>,
+    /// How many references were read from the cache rather than computed.
+    pub from_cache: usize,
+}
+
+impl ReferenceLibrary {
+    /// Loads every reference in `refs_dir` listed by `refs` and computes SIFT once.
+    ///
+    /// A reference that cannot be read, has bad corners, or too few keypoints is
+    /// left out and named in `problems`; if none is usable the result is
+    /// [`MonitorError::NoReferences`] listing every problem.
+    pub fn load(
+        refs_dir: &Path,
+        refs: &References,
+        params: &SiftParams,
+    ) -> Result<ReferenceLibrary, MonitorError> {
+        Self::load_with_cache(refs_dir, refs, params, false)
+    }
+
+    /// As [`ReferenceLibrary::load`], reading and writing a feature cache in
+    /// `refs_dir/.glidepath-cache/` keyed by the file's bytes and the SIFT options
+    /// when `cache` is true (an unwritable directory just disables it).
+    pub fn load_with_cache(
+        refs_dir: &Path,
+        refs: &References,
+        params: &SiftParams,
+        cache: bool,
+    ) -> Result<ReferenceLibrary, MonitorError> {
+        let mut images = Vec::new();
+        let mut problems = Vec::new();
+        let mut hashes = Vec::new();
+        for (i, e) in refs.references.iter().enumerate() {
+            let path = refs_dir.join(&e.file);
+            let bytes = match std::fs::read(&path) {
+                Ok(b) => b,
+                Err(err) => {
+                    problems.push(format!("reference {i} ({}): {err}", path.display()));
+                    continue;
+                }
+            };
+            let img = match image::load_from_memory(&bytes) {
+                Ok(im) => im.to_luma8(),
+                Err(err) => {
+                    problems.push(format!(
+                        "reference {i} ({}): cannot decode: {err}",
+                        path.display()
+                    ));
+                    continue;
+                }
+            };
+            hashes.push((i, fnv1a(&bytes)));
+            images.push((i, e.clone(), img));
+        }
+        let cache_dir = refs_dir.join(".glidepath-cache");
+        let mut lib = Self::build(images, params, |i, img| {
+            if !cache {
+                return None;
+            }
+            let h = hashes.iter().find(|(j, _)| *j == i).map(|(_, h)| *h)?;
+            let key = cache_key(h, img, params);
+            Some(cache_dir.join(format!("{key:016x}.sift")))
+        })?;
+        lib.problems.splice(0..0, problems);
+        if lib.references.is_empty() {
+            return Err(MonitorError::NoReferences {
+                dir: refs_dir.to_path_buf(),
+                problems: lib.problems,
+            });
+        }
+        Ok(lib)
+    }
+
+    /// Builds a library from decoded images (no files); used by tests and by callers
+    /// that already hold the images. Errors as [`ReferenceLibrary::load`].
+    pub fn from_images(
+        images: Vec<(ReferenceEntry, GrayImage)>,
+        params: &SiftParams,
+    ) -> Result<ReferenceLibrary, MonitorError> {
+        let images = images
+            .into_iter()
+            .enumerate()
+            .map(|(i, (e, im))| (i, e, im))
+            .collect();
+        let lib = Self::build(images, params, |_, _| None)?;
+        if lib.references.is_empty() {
+            return Err(MonitorError::NoReferences {
+                dir: PathBuf::new(),
+                problems: lib.problems,
+            });
+        }
+        Ok(lib)
+    }
+
+    fn build(
+        images: Vec<(usize, ReferenceEntry, GrayImage)>,
+        params: &SiftParams,
+        cache_path: impl Fn(usize, &GrayImage) -> Option<PathBuf>,
+    ) -> Result<ReferenceLibrary, MonitorError> {
+        let mut sift = Sift::new(params.clone());
+        let mut references = Vec::new();
+        let mut problems = Vec::new();
+        let mut from_cache = 0;
+        for (i, e, img) in images {
+            let (w, h) = img.dimensions();
+            if w < 8 || h < 8 {
+                problems.push(format!("reference {i} ({}): image is {w}x{h}", e.file));
+                continue;
+            }
+            let (corners, has_corners) = match e.corners {
+                Some(c) => {
+                    if c.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+                        problems.push(format!("reference {i} ({}): corners not finite", e.file));
+                        continue;
+                    }
+                    if !is_convex(&c) {
+                        problems.push(format!(
+                            "reference {i} ({}): corners do not form a convex quadrilateral \
+                             (order: near-left, far-left, far-right, near-right)",
+                            e.file
+                        ));
+                        continue;
+                    }
+                    (c, true)
+                }
+                None => {
+                    let (wf, hf) = (w as f64, h as f64);
+                    // near-left = bottom-left, far-left = top-left, far-right, near-right.
+                    ([[0.0, hf], [0.0, 0.0], [wf, 0.0], [wf, hf]], false)
+                }
+            };
+            let path = cache_path(i, &img);
+            let cached = path.as_deref().and_then(read_cache);
+            let features = match cached {
+                Some(f) => {
+                    from_cache += 1;
+                    f
+                }
+                None => match sift.detect_and_compute(&img, None) {
+                    Ok(f) => {
+                        if let Some(p) = &path {
+                            write_cache(p, &f);
+                        }
+                        f
+                    }
+                    Err(err) => {
+                        problems.push(format!("reference {i} ({}): SIFT failed: {err}", e.file));
+                        continue;
+                    }
+                },
+            };
+            if features.keypoints.len() < MIN_REFERENCE_KEYPOINTS {
+                problems.push(format!(
+                    "reference {i} ({}): only {} keypoints (at least {MIN_REFERENCE_KEYPOINTS} needed)",
+                    e.file,
+                    features.keypoints.len()
+                ));
+                continue;
+            }
+            references.push(Reference {
+                index: i,
+                file: e.file.clone(),
+                distance_m: e.distance_m,
+                corners,
+                has_corners,
+                width: w,
+                height: h,
+                features,
+            });
+        }
+        Ok(ReferenceLibrary {
+            references,
+            problems,
+            from_cache,
+        })
+    }
+
+    /// Total keypoints over all references.
+    pub fn total_keypoints(&self) -> usize {
+        self.references
+            .iter()
+            .map(|r| r.features.keypoints.len())
+            .sum()
+    }
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+fn cache_key(file_hash: u64, img: &GrayImage, params: &SiftParams) -> u64 {
+    let mut p = params.clone();
+    p.threads = 1;
+    let text = format!(
+        "v1|{file_hash:016x}|{}x{}|{p:?}|{}",
+        img.width(),
+        img.height(),
+        env!("CARGO_PKG_VERSION")
+    );
+    fnv1a(text.as_bytes())
+}
+
+const MAGIC: &[u8; 8] = b"GPSIFT01";
+
+fn read_cache(path: &Path) -> Option<Features> {
+    let bytes = std::fs::read(path).ok()?;
+    if bytes.len() < 16 || &bytes[..8] != MAGIC {
+        return None;
+    }
+    let n = u64::from_le_bytes(bytes[8..16].try_into().ok()?) as usize;
+    let rec = 6 * 4 + 128;
+    if bytes.len() != 16 + n.checked_mul(rec)? {
+        return None;
+    }
+    let mut f = Features::default();
+    for k in 0..n {
+        let b = &bytes[16 + k * rec..16 + (k + 1) * rec];
+        let g = |j: usize| -> Option<[u8; 4]> { b[j * 4..j * 4 + 4].try_into().ok() };
+        f.keypoints.push(KeyPoint {
+            x: f32::from_le_bytes(g(0)?),
+            y: f32::from_le_bytes(g(1)?),
+            size: f32::from_le_bytes(g(2)?),
+            angle: f32::from_le_bytes(g(3)?),
+            response: f32::from_le_bytes(g(4)?),
+            octave: i32::from_le_bytes(g(5)?),
+        });
+        let mut d = [0u8; 128];
+        d.copy_from_slice(&b[24..]);
+        f.descriptors.push(d);
+    }
+    Some(f)
+}
+
+fn write_cache(path: &Path, f: &Features) {
+    let mut out = Vec::with_capacity(16 + f.keypoints.len() * 152);
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&(f.keypoints.len() as u64).to_le_bytes());
+    for (k, d) in f.keypoints.iter().zip(&f.descriptors) {
+        for v in [k.x, k.y, k.size, k.angle, k.response] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.extend_from_slice(&k.octave.to_le_bytes());
+        out.extend_from_slice(d);
+    }
+    if let Some(dir) = path.parent() {
+        if std::fs::create_dir_all(dir).is_err() {
+            return;
+        }
+    }
+    // Write to a temporary name then rename, so a crash never leaves a torn cache.
+    let tmp = path.with_extension("tmp");
+    if std::fs::write(&tmp, &out).is_ok() && std::fs::rename(&tmp, path).is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cache_round_trip() {
+        let dir = std::env::temp_dir().join(format!("gp-mon-cache-{}", std::process::id()));
+        let p = dir.join("x.sift");
+        let f = Features {
+            keypoints: vec![KeyPoint {
+                x: 1.5,
+                y: 2.5,
+                size: 3.0,
+                angle: 90.0,
+                response: 0.1,
+                octave: -1,
+            }],
+            descriptors: vec![[7u8; 128]],
+        };
+        write_cache(&p, &f);
+        assert_eq!(read_cache(&p), Some(f));
+        std::fs::write(&p, b"GPSIFT01garbage").unwrap();
+        assert_eq!(read_cache(&p), None);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn bad_corners_are_named_and_no_usable_reference_is_an_error() {
+        let img = GrayImage::from_fn(64, 64, |x, y| image::Luma([((x * 7 + y * 13) % 255) as u8]));
+        let e = ReferenceEntry {
+            file: "bow.png".into(),
+            distance_m: 500.0,
+            corners: Some([[0.0, 0.0], [10.0, 10.0], [10.0, 0.0], [0.0, 10.0]]),
+        };
+        let err = ReferenceLibrary::from_images(vec![(e, img)], &SiftParams::default())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("bow.png"), "{err}");
+        assert!(err.contains("convex"), "{err}");
+    }
+
+    #[test]
+    fn missing_file_is_named() {
+        let refs = References {
+            references: vec![ReferenceEntry {
+                file: "nope.png".into(),
+                distance_m: -1.0,
+                corners: None,
+            }],
+        };
+        let err =
+            ReferenceLibrary::load(Path::new("/nonexistent-dir"), &refs, &SiftParams::default())
+                .unwrap_err()
+                .to_string();
+        assert!(err.contains("nope.png"), "{err}");
+    }
+}

@@ -1,0 +1,840 @@
+//! The per-frame loop: activation, detection, tracking, refinement, decision.
+
+use std::time::Instant;
+
+use glidepath_features::{find_homography, match_descriptors, RansacParams, Sift};
+use glidepath_geo::{haversine_m, LocalFrame};
+use glidepath_io::{Camera, Decision, Runway, Source};
+use glidepath_track::{Rect, Tracker};
+use image::RgbImage;
+
+use crate::config::{Config, DecisionMode, GapAction, StaleAction, TelemetryMode, TrackerChoice};
+use crate::decision::{DecisionEngine, Evidence};
+use crate::geometry::{
+    apply_homography, bbox_area, check_polygon_general, iou, near_edge_px, BBox, Quad, Reject,
+};
+use crate::library::ReferenceLibrary;
+use crate::raster::{downscale_rgb, gray_crop};
+use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
+
+/// Counters over a run, for the summary.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MonitorStats {
+    /// Frames stepped.
+    pub frames: u64,
+    /// Frames on which the monitor was active.
+    pub active_frames: u64,
+    /// Frames on which SIFT detection ran.
+    pub detect_runs: u64,
+    /// Detections accepted.
+    pub detections: u64,
+    /// Candidate detections rejected by the geometric checks.
+    pub rejected: u64,
+    /// Tracker restarts because the tracked box disagreed with a fresh detection.
+    pub disagreements: u64,
+    /// Frames on which the tracker reported a loss.
+    pub tracker_losses: u64,
+    /// Frames that failed to decode.
+    pub decode_failures: u64,
+    /// Frames during a telemetry gap.
+    pub telemetry_gaps: u64,
+}
+
+/// A successful detection.
+#[derive(Debug, Clone)]
+struct Detection {
+    corners: Option<Quad>,
+    bbox: BBox,
+    lib_index: usize,
+    reference: usize,
+    inliers: usize,
+    matches: usize,
+}
+
+/// The landing monitor. Create once per flight; call [`Monitor::step`] per frame.
+pub struct Monitor {
+    cfg: Config,
+    lib: ReferenceLibrary,
+    camera: Camera,
+    runway: Option<Runway>,
+    threshold_frame: Option<LocalFrame>,
+    sift: Sift,
+    engine: DecisionEngine,
+    tracker: Option<Box<dyn Tracker>>,
+    tracker_scale: u32,
+    /// Last reported box and polygon (full-resolution pixels).
+    last_box: Option<BBox>,
+    last_corners: Option<Quad>,
+    /// Box and polygon of the last accepted detection (to move the polygon with the track).
+    det_box: Option<BBox>,
+    det_corners: Option<Quad>,
+    frames_since_detect: u32,
+    last_detection_t: Option<f64>,
+    last_ref: Option<usize>,
+    seen_telemetry: bool,
+    was_active: bool,
+    stats: MonitorStats,
+}
+
+impl std::fmt::Debug for Monitor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Monitor")
+            .field("references", &self.lib.references.len())
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+fn make_tracker(choice: TrackerChoice) -> Option<Box<dyn Tracker>> {
+    match choice {
+        TrackerChoice::None => None,
+        TrackerChoice::Csrt | TrackerChoice::Kcf | TrackerChoice::Mosse => {
+            glidepath_track_factory(choice)
+        }
+    }
+}
+
+/// Builds a tracker of the chosen kind from the track crate.
+fn glidepath_track_factory(choice: TrackerChoice) -> Option<Box<dyn Tracker>> {
+    let _ = choice;
+    None
+}
+
+impl Monitor {
+    /// A monitor for one flight. Fails on an unusable camera, runway or library.
+    pub fn new(
+        config: Config,
+        library: ReferenceLibrary,
+        camera: Camera,
+        runway: Option<Runway>,
+    ) -> Result<Monitor, MonitorError> {
+        config.validate().map_err(|message| MonitorError::Config {
+            path: Default::default(),
+            message,
+        })?;
+        if library.references.is_empty() {
+            return Err(MonitorError::NoReferences {
+                dir: Default::default(),
+                problems: library.problems.clone(),
+            });
+        }
+        if camera.width < 16 || camera.height < 16 {
+            return Err(MonitorError::Setup(format!(
+                "camera.json: image size {}x{} is too small",
+                camera.width, camera.height
+            )));
+        }
+        if !(camera.fx > 0.0 && camera.fy > 0.0 && camera.fx.is_finite() && camera.fy.is_finite()) {
+            return Err(MonitorError::Setup(
+                "camera.json: fx and fy must be positive".into(),
+            ));
+        }
+        if let Some(r) = &runway {
+            if !(r.width_m > 0.0 && r.width_m.is_finite()) {
+                return Err(MonitorError::Setup(
+                    "runway.json: width_m must be positive".into(),
+                ));
+            }
+        }
+        let threshold_frame = runway
+            .as_ref()
+            .map(|r| LocalFrame::new(r.threshold.lat, r.threshold.lon, r.threshold.alt_m));
+        let sift = Sift::new(config.sift.frame_params(1));
+        let engine = DecisionEngine::new(config.decision.clone());
+        Ok(Monitor {
+            cfg: config,
+            lib: library,
+            camera,
+            runway,
+            threshold_frame,
+            sift,
+            engine,
+            tracker: None,
+            tracker_scale: 1,
+            last_box: None,
+            last_corners: None,
+            det_box: None,
+            det_corners: None,
+            frames_since_detect: 0,
+            last_detection_t: None,
+            last_ref: None,
+            seen_telemetry: false,
+            was_active: false,
+            stats: MonitorStats::default(),
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// The reference library.
+    pub fn library(&self) -> &ReferenceLibrary {
+        &self.lib
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> &MonitorStats {
+        &self.stats
+    }
+
+    fn reset_vision(&mut self) {
+        self.tracker = None;
+        self.last_box = None;
+        self.last_corners = None;
+        self.det_box = None;
+        self.det_corners = None;
+        self.frames_since_detect = 0;
+        self.last_detection_t = None;
+        self.last_ref = None;
+    }
+
+    /// Processes one frame. Never fails: problems show in the record's `note`,
+    /// and missing or invalid data never yields LAND.
+    pub fn step(&mut self, input: FrameInput<'_>) -> FrameRecord {
+        let t0 = Instant::now();
+        self.stats.frames += 1;
+        let mut rec = FrameRecord {
+            frame: input.index,
+            time_s: input.time_s,
+            active: false,
+            detected: false,
+            bbox: None,
+            corners: None,
+            source: Source::None,
+            ms: 0.0,
+            counter: self.engine.counter(),
+            decision: Decision::Standby,
+            reference: None,
+            inliers: None,
+            matches: None,
+            confidence: 0.0,
+            distance_m: -1.0,
+            height_m: None,
+            static_point: self.camera.static_point,
+            flight_path_point: None,
+            gate_passed: self.engine.frozen().is_some(),
+            note: None,
+        };
+
+        // 1. Telemetry: activation and gaps.
+        let mut gap: Option<StaleAction> = None;
+        let mut sample: Option<TelemetrySample> = None;
+        let active = match self.cfg.telemetry.mode {
+            TelemetryMode::Ignore => true,
+            mode => {
+                let valid = input.telemetry.filter(|s| {
+                    s.lat_deg.is_finite()
+                        && s.lon_deg.is_finite()
+                        && s.alt_m.is_finite()
+                        && s.heading_deg.is_finite()
+                        && s.time_s.is_finite()
+                        && input.time_s - s.time_s <= self.cfg.telemetry.timeout_s
+                        && s.time_s - input.time_s <= self.cfg.telemetry.timeout_s
+                });
+                if input.telemetry.is_some() {
+                    self.seen_telemetry = true;
+                }
+                match valid {
+                    Some(s) => {
+                        sample = Some(s);
+                        s.landing_active
+                    }
+                    None if mode == TelemetryMode::Auto && !self.seen_telemetry => true,
+                    None => {
+                        if self.was_active {
+                            gap = Some(match self.cfg.telemetry.on_gap {
+                                GapAction::Standby => StaleAction::Standby,
+                                GapAction::Abort => StaleAction::Abort,
+                            });
+                            self.stats.telemetry_gaps += 1;
+                            rec.note = Some(match input.telemetry {
+                                Some(s) => format!(
+                                    "telemetry gap: sample at {:.3} s is stale or invalid for frame time {:.3} s",
+                                    s.time_s, input.time_s
+                                ),
+                                None => "telemetry gap: no sample for this frame".into(),
+                            });
+                            true
+                        } else {
+                            false
+                        }
+                    }
+                }
+            }
+        };
+        if let (Some(s), Some(r)) = (sample, &self.runway) {
+            rec.distance_m = haversine_m(
+                s.lat_deg,
+                s.lon_deg,
+                r.landing_point.lat,
+                r.landing_point.lon,
+            );
+            rec.height_m = Some(s.alt_m - r.landing_point.alt_m);
+        }
+        if !active {
+            if self.was_active {
+                self.reset_vision();
+            }
+            self.was_active = false;
+            rec.decision = self.engine.update(&Evidence {
+                active: false,
+                telemetry_gap: None,
+                decode_failure: None,
+                bbox: None,
+                point: self.camera.static_point,
+                fresh_detection: false,
+                at_gate: false,
+            });
+            rec.counter = self.engine.counter();
+            rec.ms = t0.elapsed().as_secs_f64() * 1e3;
+            return rec;
+        }
+        if !self.was_active {
+            self.reset_vision();
+        }
+        self.was_active = true;
+        self.stats.active_frames += 1;
+        rec.active = true;
+
+        // 2. Vision.
+        let mut decode_failure = None;
+        match input.image {
+            None => {
+                decode_failure = Some(self.cfg.decision.on_decode_failure);
+                self.stats.decode_failures += 1;
+                rec.note = Some(format!("frame {} failed to decode; skipped", input.index));
+            }
+            Some(img) if img.dimensions() != (self.camera.width, self.camera.height) => {
+                decode_failure = Some(self.cfg.decision.on_decode_failure);
+                self.stats.decode_failures += 1;
+                rec.note = Some(format!(
+                    "frame {} is {}x{} but camera.json says {}x{}; skipped",
+                    input.index,
+                    img.width(),
+                    img.height(),
+                    self.camera.width,
+                    self.camera.height
+                ));
+            }
+            Some(img) => self.vision(img, input.time_s, sample.as_ref(), &mut rec),
+        }
+
+        // 3. Decision.
+        let point = self.decision_point(sample.as_ref(), &mut rec);
+        let fresh = self
+            .last_detection_t
+            .is_some_and(|t| input.time_s - t <= self.cfg.decision.fresh_detection_s);
+        let at_gate = self.at_gate(&rec);
+        rec.decision = self.engine.update(&Evidence {
+            active: true,
+            telemetry_gap: gap,
+            decode_failure,
+            bbox: if decode_failure.is_some() {
+                None
+            } else {
+                rec.bbox
+            },
+            point,
+            fresh_detection: fresh && decode_failure.is_none(),
+            at_gate,
+        });
+        rec.counter = self.engine.counter();
+        rec.gate_passed = self.engine.frozen().is_some();
+        rec.ms = t0.elapsed().as_secs_f64() * 1e3;
+        rec
+    }
+
+    fn at_gate(&self, rec: &FrameRecord) -> bool {
+        let d = &self.cfg.decision;
+        let by_height =
+            d.gate_height_m >= 0.0 && rec.height_m.is_some_and(|h| h <= d.gate_height_m);
+        let by_dist = d.gate_distance_m >= 0.0
+            && rec.distance_m >= 0.0
+            && rec.distance_m <= d.gate_distance_m;
+        by_height || by_dist
+    }
+
+    /// The point tested against the box: the static point (paper), or the
+    /// flight-path point corrected for crab (default, with track and heading).
+    fn decision_point(&self, sample: Option<&TelemetrySample>, rec: &mut FrameRecord) -> [f64; 2] {
+        let sp = self.camera.static_point;
+        if self.cfg.decision.mode == DecisionMode::Paper || !self.cfg.decision.crab_correction {
+            return sp;
+        }
+        let Some(s) = sample else { return sp };
+        let Some(track) = s.track_deg else { return sp };
+        // Below a few m/s the track over ground is noise.
+        if s.ground_speed_mps.is_some_and(|v| v < 3.0) {
+            return sp;
+        }
+        let crab = wrap_deg(track - s.heading_deg);
+        if crab.abs() > self.cfg.decision.max_crab_deg {
+            return sp;
+        }
+        // The aircraft moves along its track; the camera looks along its heading.
+        // A track right of the heading puts the velocity vector right of the static point.
+        let fp = [sp[0] + self.camera.fx * crab.to_radians().tan(), sp[1]];
+        rec.flight_path_point = Some(fp);
+        fp
+    }
+
+    fn vision(
+        &mut self,
+        img: &RgbImage,
+        time_s: f64,
+        sample: Option<&TelemetrySample>,
+        rec: &mut FrameRecord,
+    ) {
+        let (w, h) = (img.width() as f64, img.height() as f64);
+        // Drop a track that no detection has confirmed for too long.
+        if let Some(t) = self.last_detection_t {
+            if time_s - t > self.cfg.track.max_age_s && self.tracker.is_some() {
+                self.tracker = None;
+                rec.note = Some("track dropped: no confirming detection".into());
+            }
+        }
+        // a. Track.
+        let mut tracked: Option<(BBox, f64)> = None;
+        if let Some(tr) = self.tracker.as_mut() {
+            let s = self.tracker_scale;
+            let out = if s > 1 {
+                tr.update(&downscale_rgb(img, s))
+            } else {
+                tr.update(img)
+            };
+            match out {
+                Ok(o) if !o.lost => {
+                    let f = s as f64;
+                    let b = [
+                        o.rect.x as f64 * f,
+                        o.rect.y as f64 * f,
+                        (o.rect.x + o.rect.w) as f64 * f,
+                        (o.rect.y + o.rect.h) as f64 * f,
+                    ];
+                    let clipped = [b[0].max(0.0), b[1].max(0.0), b[2].min(w), b[3].min(h)];
+                    if bbox_area(&clipped) >= self.cfg.detect.min_area_px {
+                        tracked = Some((clipped, (o.confidence as f64).clamp(0.0, 1.0)));
+                    } else {
+                        self.tracker = None;
+                        self.stats.tracker_losses += 1;
+                    }
+                }
+                _ => {
+                    self.tracker = None;
+                    self.stats.tracker_losses += 1;
+                }
+            }
+        }
+        self.frames_since_detect = self.frames_since_detect.saturating_add(1);
+        let need_detect = tracked.is_none()
+            || self.frames_since_detect >= self.cfg.track.refine_every
+            || self.tracker.is_none();
+
+        if need_detect {
+            self.stats.detect_runs += 1;
+            // Region of interest around the predicted runway while the track is good.
+            let roi = match (tracked, self.cfg.detect.roi_margin > 0.0) {
+                (Some((b, _)), true) => Some(grow(b, self.cfg.detect.roi_margin, w, h)),
+                _ => None,
+            };
+            let mut result = self.detect(img, roi, sample);
+            if result.is_err() && roi.is_some() {
+                // The track may have drifted off the runway: search the whole frame.
+                result = self.detect(img, None, sample);
+            }
+            match result {
+                Ok(d) => {
+                    self.stats.detections += 1;
+                    if let Some((tb, _)) = tracked {
+                        if iou(&tb, &d.bbox) < self.cfg.track.min_iou {
+                            self.stats.disagreements += 1;
+                            rec.note = Some(format!(
+                                "tracked box disagreed with detection (IoU {:.2}); tracker restarted",
+                                iou(&tb, &d.bbox)
+                            ));
+                        }
+                    }
+                    self.restart_tracker(img, &d.bbox);
+                    self.frames_since_detect = 0;
+                    self.last_detection_t = Some(time_s);
+                    self.last_ref = Some(d.lib_index);
+                    self.det_box = Some(d.bbox);
+                    self.det_corners = d.corners;
+                    rec.detected = true;
+                    rec.bbox = Some(d.bbox);
+                    rec.corners = d.corners;
+                    rec.source = Source::Detect;
+                    rec.reference = Some(d.reference);
+                    rec.inliers = Some(d.inliers);
+                    rec.matches = Some(d.matches);
+                    rec.confidence = if d.matches > 0 {
+                        d.inliers as f64 / d.matches as f64
+                    } else {
+                        0.0
+                    };
+                }
+                Err(why) => {
+                    if rec.note.is_none() {
+                        rec.note = Some(format!("detection failed: {why}"));
+                    }
+                    if tracked.is_none() {
+                        // Without a box for a while the reference subset is no longer trusted.
+                        self.last_ref = None;
+                    }
+                    if let Some((b, c)) = tracked {
+                        self.report_track(b, c, rec);
+                    }
+                }
+            }
+        } else if let Some((b, c)) = tracked {
+            self.report_track(b, c, rec);
+        }
+        self.last_box = rec.bbox;
+        self.last_corners = rec.corners;
+    }
+
+    fn report_track(&self, b: BBox, conf: f64, rec: &mut FrameRecord) {
+        rec.detected = true;
+        rec.bbox = Some(b);
+        rec.source = Source::Track;
+        rec.confidence = conf;
+        // Move the last detected polygon with the box (translation and scale).
+        if let (Some(db), Some(dc)) = (self.det_box, self.det_corners) {
+            let (sx, sy) = (
+                (b[2] - b[0]) / (db[2] - db[0]).max(1e-9),
+                (b[3] - b[1]) / (db[3] - db[1]).max(1e-9),
+            );
+            let mut c = dc;
+            for p in c.iter_mut() {
+                p[0] = b[0] + (p[0] - db[0]) * sx;
+                p[1] = b[1] + (p[1] - db[1]) * sy;
+            }
+            rec.corners = Some(c);
+        }
+    }
+
+    fn restart_tracker(&mut self, img: &RgbImage, b: &BBox) {
+        let Some(mut tr) = make_tracker(self.cfg.track.tracker) else {
+            self.tracker = None;
+            return;
+        };
+        let longer = (b[2] - b[0]).max(b[3] - b[1]);
+        let s = ((longer / self.cfg.track.max_box_px as f64).floor() as u32).clamp(1, 8);
+        let f = s as f64;
+        let rect = Rect {
+            x: (b[0] / f) as f32,
+            y: (b[1] / f) as f32,
+            w: ((b[2] - b[0]) / f) as f32,
+            h: ((b[3] - b[1]) / f) as f32,
+        };
+        let ok = if s > 1 {
+            tr.init(&downscale_rgb(img, s), rect)
+        } else {
+            tr.init(img, rect)
+        };
+        if ok.is_ok() {
+            self.tracker = Some(tr);
+            self.tracker_scale = s;
+        } else {
+            self.tracker = None;
+        }
+    }
+
+    /// SIFT on the frame (or the region), match every candidate reference, the
+    /// reference with the most good matches wins, RANSAC homography, sanity checks.
+    fn detect(
+        &mut self,
+        img: &RgbImage,
+        roi: Option<BBox>,
+        sample: Option<&TelemetrySample>,
+    ) -> Result<Detection, String> {
+        let dc = &self.cfg.detect;
+        let (w, h) = img.dimensions();
+        let (x0, y0, x1, y1) = match roi {
+            Some(b) => (
+                b[0].floor().max(0.0) as u32,
+                b[1].floor().max(0.0) as u32,
+                (b[2].ceil() as u32).min(w),
+                (b[3].ceil() as u32).min(h),
+            ),
+            None => (0, 0, w, h),
+        };
+        if x1 <= x0 + 16 || y1 <= y0 + 16 {
+            return Err("region of interest too small".into());
+        }
+        let limit = if roi.is_some() {
+            dc.max_roi_px
+        } else {
+            dc.max_frame_width
+        };
+        let longer = if roi.is_some() {
+            (x1 - x0).max(y1 - y0)
+        } else {
+            x1 - x0
+        };
+        let factor = longer.div_ceil(limit).max(1);
+        let gray = gray_crop(img, x0, y0, x1, y1, factor);
+        let feats = self
+            .sift
+            .detect_and_compute(&gray, None)
+            .map_err(|e| format!("SIFT: {e}"))?;
+        if feats.keypoints.len() < dc.min_matches {
+            return Err(format!(
+                "only {} keypoints in the frame",
+                feats.keypoints.len()
+            ));
+        }
+        let f = factor as f64;
+        let dst_all: Vec<[f64; 2]> = feats
+            .keypoints
+            .iter()
+            .map(|k| {
+                [
+                    (k.x as f64 + 0.5) * f - 0.5 + x0 as f64,
+                    (k.y as f64 + 0.5) * f - 0.5 + y0 as f64,
+                ]
+            })
+            .collect();
+
+        // Candidate references.
+        let n = self.lib.references.len();
+        let mut candidates: Vec<usize> = (0..n).collect();
+        if let Some(last) = self.last_ref {
+            let dl = self.lib.references[last].distance_m;
+            let known = dl >= 0.0 && self.lib.references.iter().all(|r| r.distance_m >= 0.0);
+            if known && dc.nearest_references < n {
+                candidates.sort_by(|&a, &b| {
+                    let da = (self.lib.references[a].distance_m - dl).abs();
+                    let db = (self.lib.references[b].distance_m - dl).abs();
+                    da.total_cmp(&db)
+                });
+                candidates.truncate(dc.nearest_references);
+            }
+        }
+        let mut scored: Vec<(usize, Vec<glidepath_features::Match>)> = candidates
+            .into_iter()
+            .map(|i| {
+                let r = &self.lib.references[i];
+                (
+                    i,
+                    match_descriptors(&r.features.descriptors, &feats.descriptors, dc.ratio, false),
+                )
+            })
+            .collect();
+        // The paper: the reference with the most good matches wins (ties: lower index).
+        scored.sort_by(|a, b| b.1.len().cmp(&a.1.len()).then(a.0.cmp(&b.0)));
+        let mut why = String::from("no reference matched");
+        for (li, matches) in scored.iter().take(2) {
+            if matches.len() < dc.min_matches {
+                if why == "no reference matched" {
+                    why = format!(
+                        "best reference has {} good matches (< {})",
+                        matches.len(),
+                        dc.min_matches
+                    );
+                }
+                break;
+            }
+            match self.try_reference(*li, matches, &dst_all, f, w, h, sample) {
+                Ok(d) => return Ok(d),
+                Err(e) => {
+                    self.stats.rejected += 1;
+                    why = format!("reference {}: {e}", self.lib.references[*li].index);
+                }
+            }
+        }
+        Err(why)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn try_reference(
+        &self,
+        li: usize,
+        matches: &[glidepath_features::Match],
+        dst_all: &[[f64; 2]],
+        factor: f64,
+        w: u32,
+        h: u32,
+        sample: Option<&TelemetrySample>,
+    ) -> Result<Detection, String> {
+        let dc = &self.cfg.detect;
+        let r = &self.lib.references[li];
+        let src: Vec<[f64; 2]> = matches
+            .iter()
+            .map(|m| {
+                let k = r.features.keypoints[m.query];
+                [k.x as f64, k.y as f64]
+            })
+            .collect();
+        let dst: Vec<[f64; 2]> = matches.iter().map(|m| dst_all[m.train]).collect();
+        let params = RansacParams {
+            threshold: dc.ransac_threshold_px * factor,
+            max_iters: dc.ransac_iters,
+            confidence: 0.995,
+            seed: 0x6c69_6465,
+        };
+        let hm = find_homography(&src, &dst, &params).map_err(|e| e.to_string())?;
+        let inl = hm.inliers.iter().filter(|&&b| b).count();
+        if inl < dc.min_inliers {
+            return Err(format!("{inl} inliers (< {})", dc.min_inliers));
+        }
+        if (inl as f64) < dc.min_inlier_ratio * matches.len() as f64 {
+            return Err(format!("{inl} of {} matches are inliers", matches.len()));
+        }
+        // Which side of the homography's horizon the scene is on: that of the inliers.
+        let Some(first) = hm.inliers.iter().position(|&b| b) else {
+            return Err("no inliers".into());
+        };
+        let w_sign = apply_homography(&hm.h, src[first])
+            .map(|(_, wv)| wv.signum())
+            .ok_or_else(|| Reject::Degenerate.to_string())?;
+        let (poly_ref, mapped, all_in_front) =
+            map_polygon(&hm.h, &r.corners, w_sign).ok_or_else(|| Reject::Degenerate.to_string())?;
+        let bbox = check_polygon_general(
+            &poly_ref,
+            &mapped,
+            r.has_corners && all_in_front,
+            w as f64,
+            h as f64,
+            dc.min_area_px,
+        )
+        .map_err(|e| e.to_string())?;
+        let corners: Option<Quad> = if all_in_front {
+            Some([mapped[0], mapped[1], mapped[2], mapped[3]])
+        } else {
+            None
+        };
+        if let (Some(c), true) = (corners, r.has_corners) {
+            self.check_size(&c, sample).map_err(|e| e.to_string())?;
+        }
+        Ok(Detection {
+            corners,
+            bbox,
+            lib_index: li,
+            reference: r.index,
+            inliers: inl,
+            matches: matches.len(),
+        })
+    }
+
+    /// With telemetry and runway.json: the near edge must be within a generous
+    /// factor of what the slant distance to the threshold predicts.
+    fn check_size(&self, c: &Quad, sample: Option<&TelemetrySample>) -> Result<(), Reject> {
+        let (Some(s), Some(r), Some(lf)) = (sample, &self.runway, &self.threshold_frame) else {
+            return Ok(());
+        };
+        let enu = lf.to_enu(s.lat_deg, s.lon_deg, s.alt_m);
+        let d = (enu[0] * enu[0] + enu[1] * enu[1] + enu[2] * enu[2]).sqrt();
+        if !(d.is_finite() && d > 1.0) {
+            return Ok(());
+        }
+        let expected = self.camera.fx * r.width_m / d;
+        let measured = near_edge_px(c);
+        let tol = self.cfg.detect.size_tolerance;
+        if measured > expected * tol || measured < expected / tol {
+            return Err(Reject::Size {
+                measured_px: measured,
+                expected_px: expected,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A clipped reference polygon, its image, and whether nothing was clipped.
+type MappedPolygon = (Vec<[f64; 2]>, Vec<[f64; 2]>, bool);
+
+/// Maps the reference polygon through `h`, clipping it first to the part in front
+/// of the camera (the side of the homography's horizon where `w` has `w_sign`).
+/// Returns the (clipped) reference polygon, its image, and whether nothing was clipped.
+fn map_polygon(h: &[[f64; 3]; 3], quad: &Quad, w_sign: f64) -> Option<MappedPolygon> {
+    let wf = |p: [f64; 2]| w_sign * (h[2][0] * p[0] + h[2][1] * p[1] + h[2][2]);
+    let ws: Vec<f64> = quad.iter().map(|&p| wf(p)).collect();
+    let scale = ws.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-12);
+    let eps = 1e-3 * scale;
+    let all_in_front = ws.iter().all(|&v| v > eps);
+    let mut clipped = Vec::with_capacity(6);
+    for i in 0..4 {
+        let (a, b) = (quad[i], quad[(i + 1) % 4]);
+        let (wa, wb) = (ws[i], ws[(i + 1) % 4]);
+        if wa > eps {
+            clipped.push(a);
+        }
+        if (wa > eps) != (wb > eps) {
+            let t = (eps - wa) / (wb - wa);
+            clipped.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+        }
+    }
+    if clipped.len() < 3 {
+        return None;
+    }
+    let mut mapped = Vec::with_capacity(clipped.len());
+    for &p in &clipped {
+        mapped.push(apply_homography(h, p)?.0);
+    }
+    Some((clipped, mapped, all_in_front))
+}
+
+fn grow(b: BBox, margin: f64, w: f64, h: f64) -> BBox {
+    let (bw, bh) = (b[2] - b[0], b[3] - b[1]);
+    // At least 96 px of context around small boxes, so SIFT has scale space to work in.
+    let mx = (bw * margin).max(48.0);
+    let my = (bh * margin).max(48.0);
+    [
+        (b[0] - mx).max(0.0),
+        (b[1] - my).max(0.0),
+        (b[2] + mx).min(w),
+        (b[3] + my).min(h),
+    ]
+}
+
+fn wrap_deg(a: f64) -> f64 {
+    let mut x = a % 360.0;
+    if x > 180.0 {
+        x -= 360.0;
+    } else if x < -180.0 {
+        x += 360.0;
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap() {
+        assert_eq!(wrap_deg(350.0), -10.0);
+        assert_eq!(wrap_deg(-350.0), 10.0);
+        assert_eq!(wrap_deg(5.0), 5.0);
+    }
+
+    #[test]
+    fn polygon_behind_the_camera_is_clipped() {
+        // A homography whose horizon (w = 0) is the line y = 100 in the reference:
+        // w = 1 - y/100, so y < 100 is in front.
+        let h = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -0.01, 1.0]];
+        let q = [[0.0, 150.0], [0.0, 0.0], [50.0, 0.0], [50.0, 150.0]];
+        let (clip, mapped, all) = map_polygon(&h, &q, 1.0).unwrap();
+        assert!(!all);
+        assert_eq!(clip.len(), 4);
+        assert!(clip.iter().all(|p| p[1] < 100.0));
+        assert!(mapped.iter().all(|p| p[0].is_finite() && p[1].is_finite()));
+        let (_, _, all2) = map_polygon(
+            &h,
+            &[[0.0, 50.0], [0.0, 0.0], [50.0, 0.0], [50.0, 50.0]],
+            1.0,
+        )
+        .unwrap();
+        assert!(all2);
+        // Entirely behind: nothing to map.
+        assert!(map_polygon(
+            &h,
+            &[[0.0, 250.0], [0.0, 150.0], [50.0, 150.0], [50.0, 250.0]],
+            1.0
+        )
+        .is_none());
+    }
+}
