@@ -242,7 +242,7 @@ fn empty_inputs_do_not_divide_by_zero() {
     assert_eq!(rep.all.class_accuracy, None);
     assert_eq!(rep.ms_mean, None);
     assert_eq!(rep.ms_p95, None);
-    let text = render_table(&[rep.clone()]);
+    let text = render_table(std::slice::from_ref(&rep));
     assert!(text.contains("empty"));
     assert!(render_json(&[rep]).unwrap().contains("\"scenarios\""));
 }
