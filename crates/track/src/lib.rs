@@ -1,4 +1,26 @@
 //! Correlation-filter trackers behind one trait: CSRT (CSR-DCF), KCF and MOSSE.
+//!
+//! `create(TrackerKind::Csrt)` gives a boxed [`Tracker`]; `init` it on the first frame with the
+//! target box, then `update` it frame by frame. Each update reports the box, a confidence
+//! (peak-to-sidelobe ratio of the correlation response) and whether the target is judged lost;
+//! while lost, the box stays where it was last seen and the model is not updated.
+
+// Index loops are the clearest form for the numerical kernels here.
+#![allow(clippy::needless_range_loop)]
+
+mod common;
+mod csrt;
+mod features;
+mod fft;
+mod kcf;
+mod mosse;
+mod scale;
+
+pub use csrt::{Csrt, CsrtParams};
+pub use features::FeatureSet;
+pub use kcf::{Kcf, KcfParams};
+pub use mosse::{Mosse, MosseParams};
+pub use scale::ScaleParams;
 
 use image::RgbImage;
 
@@ -68,4 +90,45 @@ pub enum TrackerKind {
     Kcf,
     /// Minimum output sum of squared error filter.
     Mosse,
+}
+
+impl TrackerKind {
+    /// Parses `csrt`, `kcf` or `mosse` (case-insensitive).
+    pub fn parse(s: &str) -> Option<TrackerKind> {
+        match s.to_ascii_lowercase().as_str() {
+            "csrt" | "csr-dcf" => Some(TrackerKind::Csrt),
+            "kcf" => Some(TrackerKind::Kcf),
+            "mosse" => Some(TrackerKind::Mosse),
+            _ => None,
+        }
+    }
+}
+
+/// A tracker of this kind with default parameters.
+pub fn create(kind: TrackerKind) -> Box<dyn Tracker> {
+    match kind {
+        TrackerKind::Csrt => Box::new(Csrt::new(CsrtParams::default())),
+        TrackerKind::Kcf => Box::new(Kcf::new(KcfParams::default())),
+        TrackerKind::Mosse => Box::new(Mosse::new(MosseParams::default())),
+    }
+}
+
+impl Rect {
+    /// Centre (x, y).
+    pub fn center(&self) -> (f32, f32) {
+        (self.x + self.w * 0.5, self.y + self.h * 0.5)
+    }
+
+    /// Intersection over union with another box (0 when either is empty).
+    pub fn iou(&self, o: &Rect) -> f32 {
+        let ix = (self.x + self.w).min(o.x + o.w) - self.x.max(o.x);
+        let iy = (self.y + self.h).min(o.y + o.h) - self.y.max(o.y);
+        let inter = ix.max(0.0) * iy.max(0.0);
+        let uni = self.w.max(0.0) * self.h.max(0.0) + o.w.max(0.0) * o.h.max(0.0) - inter;
+        if uni > 0.0 {
+            inter / uni
+        } else {
+            0.0
+        }
+    }
 }
