@@ -1,1 +1,58 @@
-//! glidepath-link.
+//! glidepath-link: the links between glidepath and the aircraft.
+//!
+//! - [`telemetry::TelemetryState`]: a pure state machine fed with MAVLink
+//!   messages (and X-Plane records) and their receive times; it learns the
+//!   landing sequence from the mission, follows the current waypoint, rejects
+//!   out-of-order and invalid data and reports what it has as a
+//!   [`telemetry::LinkSample`], never a stale one as fresh.
+//! - [`mission::MissionSync`]: the mission download (MISSION_REQUEST_LIST,
+//!   MISSION_COUNT, MISSION_REQUEST_INT, MISSION_ITEM_INT, MISSION_ACK) with
+//!   timeouts and bounded retries.
+//! - [`xplane`]: X-Plane's UDP "DATA" output (records 17, 20 and optionally 3, 18).
+//! - [`tlog`]: recorded MAVLink logs (`.tlog`) as telemetry, aligned by time.
+//! - [`decision_out::DecisionLink`]: the decision back to the autopilot:
+//!   STATUSTEXT on every change, NAMED_VALUE_FLOAT values, and the go-around
+//!   command (only when allowed), resent until acknowledged.
+//! - [`conn`]: MAVLink connections (UDP, TCP, serial) through the `mavlink` crate.
+//! - [`frames`]: frame sources for live runs (image directory, video file at
+//!   its real rate) behind a keep-latest slot that counts dropped frames.
+
+pub mod conn;
+pub mod decision_out;
+pub mod frames;
+pub mod mission;
+pub mod telemetry;
+pub mod tlog;
+pub mod xplane;
+
+pub use mavlink::dialects::ardupilotmega::MavMessage;
+pub use mavlink::MavHeader;
+
+/// Errors of the link layer.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    /// A connection string that cannot be used.
+    #[error("connection {address:?}: {message}")]
+    Connect {
+        /// The connection string as given.
+        address: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// An I/O error on a named file or socket.
+    #[error("{what}: {source}")]
+    Io {
+        /// The file or socket.
+        what: String,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// A file that is not what it should be.
+    #[error("{path}: {message}")]
+    Format {
+        /// The file.
+        path: String,
+        /// What is wrong, with the byte offset or frame where known.
+        message: String,
+    },
+}
