@@ -102,6 +102,9 @@ pub enum VideoError {
         /// What the encoder said.
         message: String,
     },
+    /// Building references failed (bad frames list, frame missing, crop empty, ...).
+    #[error("{0}")]
+    Refs(String),
     /// A part of this crate that is not built yet.
     #[error("glidepath-video: {0} is not built yet")]
     NotBuilt(&'static str),

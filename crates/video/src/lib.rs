@@ -7,6 +7,7 @@
 //!   file with the timestamps given.
 //! - [`annotate`] draws the monitor's state onto a frame (the seed paper's Fig. 6),
 //!   and [`AnnotateSink`] sends annotated frames to an MP4 file or a PNG directory.
+//! - [`refs`] turns frames of a prior flight into a reference library.
 
 mod error;
 mod reader;
@@ -16,6 +17,7 @@ mod yuv;
 
 pub mod annotate;
 pub mod font;
+pub mod refs;
 
 pub use error::VideoError;
 pub use reader::{VideoFrame, VideoReader};
