@@ -72,6 +72,7 @@ fn panel(
         .disable_x_mesh()
         .x_labels(0)
         .y_labels(12)
+        .max_light_lines(0)
         .y_desc("accuracy, %")
         .y_label_formatter(&|v| {
             if *v <= 100.0 {
@@ -82,7 +83,8 @@ fn panel(
         })
         .label_style((FAMILY, 14))
         .axis_desc_style((FAMILY, 15))
-        .light_line_style(RGBColor(230, 230, 230))
+        .bold_line_style(RGBColor(225, 225, 225))
+        .light_line_style(WHITE)
         .draw()
         .map_err(plot_err(path))?;
 
@@ -166,7 +168,17 @@ pub fn plot_accuracy(path: &Path, reports: &[ScenarioReport]) -> Result<(), Eval
         root.fill(&WHITE).map_err(plot_err(path))?;
         let (top, body) = root.split_vertically(44);
         // Legend across the top.
-        let mut x = 20i32;
+        let centre_left = plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Left,
+            plotters::style::text_anchor::VPos::Center,
+        );
+        top.draw(&Text::new(
+            "Accuracy per distance bin",
+            (20, 23),
+            TextStyle::from((FAMILY, 18).into_font()).pos(centre_left),
+        ))
+        .map_err(plot_err(path))?;
+        let mut x = 280i32;
         let names: Vec<String> = labels
             .iter()
             .map(|l| {
@@ -182,9 +194,13 @@ pub fn plot_accuracy(path: &Path, reports: &[ScenarioReport]) -> Result<(), Eval
             let c = colour_of(&l.label, k);
             top.draw(&Rectangle::new([(x, 14), (x + 18, 32)], c.filled()))
                 .map_err(plot_err(path))?;
-            top.draw(&Text::new(name.clone(), (x + 24, 15), (FAMILY, 16)))
-                .map_err(plot_err(path))?;
-            x += 40 + 9 * name.chars().count() as i32;
+            top.draw(&Text::new(
+                name.clone(),
+                (x + 28, 23),
+                TextStyle::from((FAMILY, 16).into_font()).pos(centre_left),
+            ))
+            .map_err(plot_err(path))?;
+            x += 60 + 9 * name.chars().count() as i32;
         }
         let halves = body.split_evenly((1, 2));
         for (i, half) in halves.iter().enumerate() {
