@@ -228,8 +228,8 @@ def build(out, label, distances, lateral, yaw, results_rule, haze=False):
         dist = haversine(la, lo, lp[0], lp[1])
         t_s = (distances[0] - d) / speed
         track = HEADING
-        tel.append(",".join(fmt(v) for v in [f, round(t_s, 3), round(la, 8), round(lo, 8), round(al, 2), 0.0,
-                                              -PITCH_DEG, round((HEADING - yaw[f]) % 360, 2), speed, track, 1]))
+        tel.append(",".join([str(f), fmt(t_s, 3), fmt(la, 9), fmt(lo, 9), fmt(al, 2), "0", fmt(-PITCH_DEG),
+                             fmt((HEADING - yaw[f]) % 360, 2), fmt(speed), fmt(track), "1"]))
         visible = area >= 40
         on_track = abs(lat_m) <= 10.0 and abs(yaw[f]) <= 8.0
         b = bbox if visible else None
