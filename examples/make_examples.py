@@ -142,9 +142,17 @@ def render(cam, yaw_deg, haze):
             else:
                 s = -cam[2] / d[2]
                 gx, gy = cam[0] + s * d[0], cam[1] + s * d[1]
-                # Fields: 120 m x 80 m patches in three greens/browns.
-                f = (int(math.floor(gx / 120.0)) * 7 + int(math.floor(gy / 80.0)) * 3) % 3
-                c = [(78, 120, 60), (96, 134, 70), (120, 112, 70)][f]
+                # Fields of 90 m x 60 m in four colours, dark hedgerows on their
+                # edges and a pale farm building in some fields: corners and
+                # blobs for feature matching.
+                i, j = int(math.floor(gx / 90.0)), int(math.floor(gy / 60.0))
+                hsh = (i * 73856093) ^ (j * 19349663)
+                c = [(78, 120, 60), (110, 140, 72), (132, 112, 66), (60, 98, 50)][hsh % 4]
+                fx_, fy_ = gx - 90.0 * i, gy - 60.0 * j
+                if fx_ < 4.0 or fy_ < 4.0:
+                    c = (40, 62, 34)
+                elif hsh % 3 == 0 and 30.0 < fx_ < 48.0 and 20.0 < fy_ < 34.0:
+                    c = (215, 205, 190)
                 dist = s
                 fog = min(1.0, dist / 6000.0)
                 c = tuple(int(c[k] * (1 - fog) + 190 * fog) for k in range(3))
