@@ -35,7 +35,8 @@ fn main() {
         size.1,
         frames as f64 / best
     );
-    let out = std::env::temp_dir().join(format!("glidepath-encode-bench-{}.mp4", std::process::id()));
+    let out =
+        std::env::temp_dir().join(format!("glidepath-encode-bench-{}.mp4", std::process::id()));
     let t = Instant::now();
     let mut w = VideoWriter::create(&out, size.0, size.1, 30.0).unwrap();
     for (k, f) in first.iter().enumerate() {

@@ -29,12 +29,15 @@ const TIMESCALE: u32 = 90_000;
 pub struct WriterOptions {
     /// Nominal frame rate (the encoder's rate control uses it); timestamps come from `write`.
     pub fps: f64,
-    /// Target bit rate, bits per second; `None` picks 0.25 bits per pixel per frame
-    /// (about 6.9 Mbit/s at 1280×720 and 30 fps).
+    /// Target bit rate, bits per second. `None` (the default) turns rate control
+    /// off: OpenH264 then codes every frame at its fixed default quantiser
+    /// (measured: about 34.5 dB PSNR on noisy textured test frames, roughly a
+    /// fifth of the size of 0.25 bit/pixel). With a bit rate, OpenH264 prints a
+    /// warning on stderr because frame skipping stays disabled (no frame is dropped).
     pub bitrate_bps: Option<u32>,
     /// A key frame every this many frames (0: only the first).
     pub keyframe_interval: u32,
-    /// Largest quantiser the rate control may use (0–51; lower is better quality).
+    /// Largest quantiser the bit-rate control may use (0–51; lower is better quality).
     pub max_qp: u8,
 }
 
@@ -123,14 +126,14 @@ impl VideoWriter {
                 options.fps
             )));
         }
-        let pixels_per_s = f64::from(width) * f64::from(height) * options.fps;
-        let bitrate = options
-            .bitrate_bps
-            .unwrap_or_else(|| (0.25 * pixels_per_s).clamp(100_000.0, 100_000_000.0) as u32);
+        let (mode, bitrate) = match options.bitrate_bps {
+            Some(b) => (RateControlMode::Bitrate, b.clamp(10_000, 200_000_000)),
+            None => (RateControlMode::Off, 0),
+        };
         let config = EncoderConfig::new()
             .bitrate(BitRate::from_bps(bitrate))
             .max_frame_rate(FrameRate::from_hz(options.fps as f32))
-            .rate_control_mode(RateControlMode::Bitrate)
+            .rate_control_mode(mode)
             .usage_type(UsageType::CameraVideoRealTime)
             .skip_frames(false)
             .qp(QpRange::new(0, options.max_qp.min(51)))

@@ -108,3 +108,38 @@ fn annotate_sink_writes_mp4_or_png_directory() {
     let back = image::open(d.join("000003.png")).unwrap().to_rgb8();
     assert_eq!(back, textured_frame(w, h, 3));
 }
+
+#[test]
+fn bit_rate_mode_spends_more_bits_for_more_quality() {
+    use glidepath_video::WriterOptions;
+    let dir = temp_dir("bitrate");
+    let (w, h, n) = (160, 120, 20);
+    let frames: Vec<_> = (0..n).map(|k| textured_frame(w, h, k)).collect();
+    let mut results = Vec::new();
+    for (name, bitrate) in [("fixed.mp4", None), ("rate.mp4", Some(2_000_000))] {
+        let path = dir.join(name);
+        let opts = WriterOptions {
+            fps: 10.0,
+            bitrate_bps: bitrate,
+            ..WriterOptions::default()
+        };
+        let mut wr = VideoWriter::with_options(&path, w, h, opts).unwrap();
+        for (k, f) in frames.iter().enumerate() {
+            wr.write(f, k as f64 / 10.0).unwrap();
+        }
+        wr.finish().unwrap();
+        let worst = VideoReader::open(&path)
+            .unwrap()
+            .zip(&frames)
+            .map(|(d, s)| psnr(&d.unwrap().image, s))
+            .fold(f64::INFINITY, f64::min);
+        let size = std::fs::metadata(&path).unwrap().len();
+        eprintln!("{name}: {size} bytes, worst PSNR {worst:.2} dB");
+        assert!(worst > MIN_PSNR_DB, "{name}: {worst:.2} dB");
+        results.push((size, worst));
+    }
+    assert!(
+        results[1].0 > results[0].0 && results[1].1 > results[0].1,
+        "{results:?}"
+    );
+}
