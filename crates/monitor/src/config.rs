@@ -10,9 +10,11 @@ use serde::{Deserialize, Serialize};
 use crate::MonitorError;
 
 /// The whole monitor configuration (`glidepath.toml`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
+    /// Worker threads for SIFT (1 = one core, the benchmark setting).
+    pub threads: usize,
     /// SIFT options for references and frames.
     pub sift: SiftConfig,
     /// Detection: matching, homography and geometric sanity checks.
@@ -23,6 +25,19 @@ pub struct Config {
     pub decision: DecisionConfig,
     /// Activation and telemetry handling.
     pub telemetry: TelemetryConfig,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            threads: 1,
+            sift: SiftConfig::default(),
+            detect: DetectConfig::default(),
+            track: TrackConfig::default(),
+            decision: DecisionConfig::default(),
+            telemetry: TelemetryConfig::default(),
+        }
+    }
 }
 
 impl Config {
@@ -46,7 +61,7 @@ impl Config {
         let cfg: Config = toml::from_str(text).map_err(|e| {
             let mut message = e.message().to_string();
             if let Some(span) = e.span() {
-                let line = text[..span.start.min(text.len())].lines().count().max(1);
+                let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
                 let snippet = text[span.clone()].trim();
                 message = format!("line {line}: `{snippet}`: {message}");
             }
@@ -76,6 +91,11 @@ impl Config {
                 Err(format!("key `{key}`: {what}"))
             }
         }
+        check(
+            (1..=256).contains(&self.threads),
+            "threads",
+            "must be 1..=256",
+        )?;
         let s = &self.sift;
         check(
             (1..=8).contains(&s.n_octave_layers),
@@ -197,8 +217,10 @@ pub struct SiftConfig {
     pub sigma: f32,
     /// Upsample references 2× before the first octave (OpenCV does; references are small).
     pub upsample_references: bool,
-    /// Upsample frames 2× (off by default: 4× the work for little gain at 720p).
-    pub upsample_frames: bool,
+    /// Frames or regions of interest whose longer side (after any downscaling) is
+    /// below this many pixels get SIFT's 2× first octave, as OpenCV always does;
+    /// larger ones do not (4× the work for little gain on big regions).
+    pub upsample_below_px: u32,
     /// Keypoint budget per reference (the strongest are kept).
     pub max_reference_features: usize,
     /// Keypoint budget per frame or frame region.
@@ -215,7 +237,7 @@ impl Default for SiftConfig {
             edge_threshold: 10.0,
             sigma: 1.6,
             upsample_references: true,
-            upsample_frames: false,
+            upsample_below_px: 800,
             max_reference_features: 1500,
             max_frame_features: 1500,
             cache: true,
@@ -237,14 +259,14 @@ impl SiftConfig {
         }
     }
 
-    /// The features crate's options for frames.
-    pub fn frame_params(&self, threads: usize) -> glidepath_features::SiftParams {
+    /// The features crate's options for frames (with or without the 2× octave).
+    pub fn frame_params(&self, threads: usize, upsample: bool) -> glidepath_features::SiftParams {
         glidepath_features::SiftParams {
             n_octave_layers: self.n_octave_layers,
             contrast_threshold: self.contrast_threshold,
             edge_threshold: self.edge_threshold,
             sigma: self.sigma,
-            upsample: self.upsample_frames,
+            upsample,
             max_features: Some(self.max_frame_features),
             threads: threads.max(1),
         }
@@ -291,8 +313,8 @@ impl Default for DetectConfig {
     fn default() -> Self {
         Self {
             ratio: 0.75,
-            min_matches: 10,
-            min_inliers: 8,
+            min_matches: 12,
+            min_inliers: 12,
             min_inlier_ratio: 0.25,
             ransac_threshold_px: 3.0,
             ransac_iters: 2000,
@@ -335,7 +357,8 @@ pub struct TrackConfig {
     /// The tracker runs on a frame downscaled so the box is at most this many pixels
     /// on its longer side (speed; 10000 effectively disables it).
     pub max_box_px: u32,
-    /// Drop the track when the last valid detection is older than this, seconds.
+    /// Drop the track when the last valid detection is older than this, seconds
+    /// (or two refinement periods at the observed frame rate, if that is longer).
     pub max_age_s: f64,
 }
 
@@ -388,7 +411,8 @@ pub struct DecisionConfig {
     /// The box is grown by this fraction of its size when testing the point
     /// (0 = the paper's plain inside test).
     pub box_margin: f64,
-    /// LAND needs a valid SIFT detection no older than this, seconds.
+    /// LAND needs a valid SIFT detection no older than this, seconds (or one
+    /// refinement period at the observed frame rate, if that is longer).
     pub fresh_detection_s: f64,
     /// What to report when the detection is stale.
     pub on_stale: StaleAction,
@@ -416,7 +440,7 @@ impl Default for DecisionConfig {
             fresh_detection_s: 1.0,
             on_stale: StaleAction::Abort,
             on_decode_failure: StaleAction::Standby,
-            gate_height_m: 15.0,
+            gate_height_m: 20.0,
             gate_distance_m: -1.0,
             crab_correction: true,
             max_crab_deg: 30.0,
@@ -466,5 +490,83 @@ impl Default for TelemetryConfig {
             timeout_s: 0.5,
             on_gap: GapAction::Standby,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_file_is_the_default_and_round_trips() {
+        let c = Config::from_toml_str("").unwrap();
+        assert_eq!(c, Config::default());
+        let text = c.to_toml_string();
+        assert_eq!(Config::from_toml_str(&text).unwrap(), c);
+    }
+
+    #[test]
+    fn partial_tables_keep_other_defaults() {
+        let c = Config::from_toml_str("[track]\nrefine_every = 5\n[decision]\nmode = \"paper\"\n")
+            .unwrap();
+        assert_eq!(c.track.refine_every, 5);
+        assert_eq!(c.track.tracker, TrackerChoice::Csrt);
+        assert_eq!(c.decision.mode, DecisionMode::Paper);
+        assert_eq!(c.detect, DetectConfig::default());
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_its_line() {
+        let err = Config::from_toml_str("[track]\nrefine_every = 5\nrefine_evry = 3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("refine_evry"), "{err}");
+        assert!(err.contains("line 3"), "{err}");
+    }
+
+    #[test]
+    fn unknown_table_and_wrong_type_are_named() {
+        let err = Config::from_toml_str("[trak]\nx = 1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("trak"), "{err}");
+        let err = Config::from_toml_str("[detect]\nratio = \"high\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("ratio") || err.contains("line 2"), "{err}");
+        let err = Config::from_toml_str("[decision]\nmode = \"yolo\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("line 2"), "{err}");
+    }
+
+    #[test]
+    fn out_of_range_values_name_the_key() {
+        let err = Config::from_toml_str("[detect]\nratio = 1.5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("detect.ratio"), "{err}");
+        let err = Config::from_toml_str("[decision]\nland_above = 99\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("decision.land_above"), "{err}");
+        let err = Config::from_toml_str("[track]\nrefine_every = 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("track.refine_every"), "{err}");
+    }
+
+    #[test]
+    fn the_documented_example_is_the_default() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/glidepath.toml");
+        assert_eq!(Config::from_toml_file(&p).unwrap(), Config::default());
+    }
+
+    #[test]
+    fn unreadable_file_names_the_file() {
+        let err = Config::from_toml_file(Path::new("/nonexistent/glidepath.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("/nonexistent/glidepath.toml"), "{err}");
     }
 }

@@ -5,7 +5,7 @@ use std::time::Instant;
 use glidepath_features::{find_homography, match_descriptors, RansacParams, Sift};
 use glidepath_geo::{haversine_m, LocalFrame};
 use glidepath_io::{Camera, Decision, Runway, Source};
-use glidepath_track::{Rect, Tracker};
+use glidepath_track::{Rect, Tracker, TrackerKind};
 use image::RgbImage;
 
 use crate::config::{Config, DecisionMode, GapAction, StaleAction, TelemetryMode, TrackerChoice};
@@ -59,6 +59,7 @@ pub struct Monitor {
     runway: Option<Runway>,
     threshold_frame: Option<LocalFrame>,
     sift: Sift,
+    sift_up: Sift,
     engine: DecisionEngine,
     tracker: Option<Box<dyn Tracker>>,
     tracker_scale: u32,
@@ -73,6 +74,9 @@ pub struct Monitor {
     last_ref: Option<usize>,
     seen_telemetry: bool,
     was_active: bool,
+    /// Smoothed frame interval, seconds (for the time windows that must span a refinement period).
+    frame_dt: Option<f64>,
+    last_time: Option<f64>,
     stats: MonitorStats,
 }
 
@@ -86,18 +90,13 @@ impl std::fmt::Debug for Monitor {
 }
 
 fn make_tracker(choice: TrackerChoice) -> Option<Box<dyn Tracker>> {
-    match choice {
-        TrackerChoice::None => None,
-        TrackerChoice::Csrt | TrackerChoice::Kcf | TrackerChoice::Mosse => {
-            glidepath_track_factory(choice)
-        }
-    }
-}
-
-/// Builds a tracker of the chosen kind from the track crate.
-fn glidepath_track_factory(choice: TrackerChoice) -> Option<Box<dyn Tracker>> {
-    let _ = choice;
-    None
+    let kind = match choice {
+        TrackerChoice::None => return None,
+        TrackerChoice::Csrt => TrackerKind::Csrt,
+        TrackerChoice::Kcf => TrackerKind::Kcf,
+        TrackerChoice::Mosse => TrackerKind::Mosse,
+    };
+    Some(glidepath_track::create(kind))
 }
 
 impl Monitor {
@@ -139,7 +138,8 @@ impl Monitor {
         let threshold_frame = runway
             .as_ref()
             .map(|r| LocalFrame::new(r.threshold.lat, r.threshold.lon, r.threshold.alt_m));
-        let sift = Sift::new(config.sift.frame_params(1));
+        let sift = Sift::new(config.sift.frame_params(config.threads, false));
+        let sift_up = Sift::new(config.sift.frame_params(config.threads, true));
         let engine = DecisionEngine::new(config.decision.clone());
         Ok(Monitor {
             cfg: config,
@@ -148,6 +148,7 @@ impl Monitor {
             runway,
             threshold_frame,
             sift,
+            sift_up,
             engine,
             tracker: None,
             tracker_scale: 1,
@@ -160,6 +161,8 @@ impl Monitor {
             last_ref: None,
             seen_telemetry: false,
             was_active: false,
+            frame_dt: None,
+            last_time: None,
             stats: MonitorStats::default(),
         })
     }
@@ -195,6 +198,18 @@ impl Monitor {
     pub fn step(&mut self, input: FrameInput<'_>) -> FrameRecord {
         let t0 = Instant::now();
         self.stats.frames += 1;
+        if let Some(prev) = self.last_time {
+            let dt = input.time_s - prev;
+            if dt.is_finite() && dt > 0.0 && dt < 10.0 {
+                self.frame_dt = Some(match self.frame_dt {
+                    Some(d) => 0.9 * d + 0.1 * dt,
+                    None => dt,
+                });
+            }
+        }
+        if input.time_s.is_finite() {
+            self.last_time = Some(input.time_s);
+        }
         let mut rec = FrameRecord {
             frame: input.index,
             time_s: input.time_s,
@@ -323,9 +338,10 @@ impl Monitor {
 
         // 3. Decision.
         let point = self.decision_point(sample.as_ref(), &mut rec);
+        let fresh_window = self.window(self.cfg.decision.fresh_detection_s, 1.0);
         let fresh = self
             .last_detection_t
-            .is_some_and(|t| input.time_s - t <= self.cfg.decision.fresh_detection_s);
+            .is_some_and(|t| input.time_s - t <= fresh_window);
         let at_gate = self.at_gate(&rec);
         rec.decision = self.engine.update(&Evidence {
             active: true,
@@ -344,6 +360,14 @@ impl Monitor {
         rec.gate_passed = self.engine.frozen().is_some();
         rec.ms = t0.elapsed().as_secs_f64() * 1e3;
         rec
+    }
+
+    /// A time window of at least `seconds`, and never shorter than `periods`
+    /// refinement periods at the observed frame rate (so that a slow camera does
+    /// not make every detection stale before the next scheduled refinement).
+    fn window(&self, seconds: f64, periods: f64) -> f64 {
+        let refine = self.frame_dt.unwrap_or(0.0) * (self.cfg.track.refine_every as f64 + 1.0);
+        seconds.max(periods * refine)
     }
 
     fn at_gate(&self, rec: &FrameRecord) -> bool {
@@ -389,8 +413,9 @@ impl Monitor {
     ) {
         let (w, h) = (img.width() as f64, img.height() as f64);
         // Drop a track that no detection has confirmed for too long.
+        let max_age = self.window(self.cfg.track.max_age_s, 2.0);
         if let Some(t) = self.last_detection_t {
-            if time_s - t > self.cfg.track.max_age_s && self.tracker.is_some() {
+            if time_s - t > max_age && self.tracker.is_some() {
                 self.tracker = None;
                 rec.note = Some("track dropped: no confirming detection".into());
             }
@@ -576,8 +601,12 @@ impl Monitor {
         };
         let factor = longer.div_ceil(limit).max(1);
         let gray = gray_crop(img, x0, y0, x1, y1, factor);
-        let feats = self
-            .sift
+        let sift = if gray.width().max(gray.height()) < self.cfg.sift.upsample_below_px {
+            &mut self.sift_up
+        } else {
+            &mut self.sift
+        };
+        let feats = sift
             .detect_and_compute(&gray, None)
             .map_err(|e| format!("SIFT: {e}"))?;
         if feats.keypoints.len() < dc.min_matches {

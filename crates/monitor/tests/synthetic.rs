@@ -1,0 +1,288 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+//! End-to-end on a tiny synthetic flight: a real runway orthophoto (UC Merced,
+//! public domain) warped by known homographies into small frames over a noise
+//! background, approaching (growing) either centred on the static point or
+//! drifting off to the side.
+
+use glidepath_io::{Camera, Decision, ReferenceEntry, Source};
+use glidepath_monitor::{
+    Config, DecisionMode, FrameInput, FrameRecord, Monitor, ReferenceLibrary, TelemetrySample,
+};
+use image::{GrayImage, Rgb, RgbImage};
+
+const W: u32 = 320;
+const H: u32 = 240;
+
+fn data(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data")
+        .join(name)
+}
+
+fn reference() -> RgbImage {
+    let p = data("ucmerced-runway/runway01.png");
+    let full = image::open(&p)
+        .unwrap_or_else(|e| {
+            panic!(
+                "{}: {e} (the shared test data must be present)",
+                p.display()
+            )
+        })
+        .to_rgb8();
+    // A reference about the size the runway has in the frames, as from a prior flight.
+    image::imageops::resize(&full, 128, 128, image::imageops::FilterType::Triangle)
+}
+
+fn camera() -> Camera {
+    Camera {
+        width: W,
+        height: H,
+        fx: 300.0,
+        fy: 300.0,
+        cx: W as f64 / 2.0,
+        cy: H as f64 / 2.0,
+        static_point: [W as f64 / 2.0, H as f64 / 2.0],
+        distortion: None,
+    }
+}
+
+/// Deterministic noise background (a fixed-seed xorshift), smoothed a little.
+fn background(seed: u64) -> RgbImage {
+    let mut s = seed | 1;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 56) as u8
+    };
+    let raw = GrayImage::from_fn(W / 4, H / 4, |_, _| image::Luma([60 + next() / 3]));
+    let big = image::imageops::resize(&raw, W, H, image::imageops::FilterType::Triangle);
+    RgbImage::from_fn(W, H, |x, y| {
+        let v = big.get_pixel(x, y)[0];
+        Rgb([v, v.saturating_add(10), v / 2 + 30])
+    })
+}
+
+/// Places `reference` (scaled by `scale`, centred at (cx, cy), with a keystone
+/// `k` making the top narrower) onto `bg`; returns the frame and the true box.
+fn compose(
+    bg: &RgbImage,
+    r: &RgbImage,
+    scale: f64,
+    cx: f64,
+    cy: f64,
+    k: f64,
+) -> (RgbImage, [f64; 4]) {
+    let (rw, rh) = (r.width() as f64, r.height() as f64);
+    let mut out = bg.clone();
+    let half_h = rh * scale / 2.0;
+    let mut bbox = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
+    for y in 0..H {
+        for x in 0..W {
+            let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
+            // v in [0, 1] from top to bottom of the placed image; the width shrinks by k at the top.
+            let v = (fy - (cy - half_h)) / (2.0 * half_h);
+            if !(0.0..1.0).contains(&v) {
+                continue;
+            }
+            let row_scale = scale * (1.0 - k * (1.0 - v));
+            let u = (fx - cx) / (rw * row_scale) + 0.5;
+            if !(0.0..1.0).contains(&u) {
+                continue;
+            }
+            let (sx, sy) = ((u * rw) as u32, (v * rh) as u32);
+            out.put_pixel(
+                x,
+                y,
+                *r.get_pixel(sx.min(r.width() - 1), sy.min(r.height() - 1)),
+            );
+            bbox[0] = bbox[0].min(x as f64);
+            bbox[1] = bbox[1].min(y as f64);
+            bbox[2] = bbox[2].max(x as f64 + 1.0);
+            bbox[3] = bbox[3].max(y as f64 + 1.0);
+        }
+    }
+    (out, bbox)
+}
+
+fn library(r: &RgbImage, cfg: &Config) -> ReferenceLibrary {
+    let gray = image::imageops::grayscale(r);
+    ReferenceLibrary::from_images(
+        vec![(
+            ReferenceEntry {
+                file: "runway01.png".into(),
+                distance_m: -1.0,
+                corners: None,
+            },
+            gray,
+        )],
+        &cfg.sift.reference_params(1),
+    )
+    .unwrap()
+}
+
+fn iou(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    let ix = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let iy = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let i = ix * iy;
+    i / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - i)
+}
+
+/// Runs a flight of `n` frames; `drift` px per frame of sideways motion.
+fn fly(
+    cfg: Config,
+    n: usize,
+    drift: f64,
+    telemetry: impl Fn(usize) -> Option<TelemetrySample>,
+) -> Vec<(FrameRecord, [f64; 4])> {
+    let r = reference();
+    let lib = library(&r, &cfg);
+    let mut m = Monitor::new(cfg, lib, camera(), None).unwrap();
+    let bg = background(7);
+    let mut out = Vec::new();
+    for i in 0..n {
+        let t = i as f64 / n as f64;
+        let scale = 0.9 + 0.4 * t;
+        let cx = W as f64 / 2.0 + drift * i as f64;
+        let (frame, truth) = compose(&bg, &r, scale, cx, H as f64 / 2.0 + 10.0, 0.2);
+        let rec = m.step(FrameInput {
+            index: i as u64,
+            time_s: i as f64 / 10.0,
+            image: Some(&frame),
+            telemetry: telemetry(i),
+        });
+        out.push((rec, truth));
+    }
+    out
+}
+
+#[test]
+fn centred_approach_is_detected_tracked_and_lands() {
+    let recs = fly(Config::default(), 24, 0.0, |_| None);
+    for (r, t) in recs.iter().filter(|_| std::env::var_os("GLIDEPATH_TEST_VERBOSE").is_some()) {
+        eprintln!(
+            "{} {:?} {:?} truth {:?} inl {:?} {:?} {:.1}ms",
+            r.frame, r.source, r.bbox, t, r.inliers, r.note, r.ms
+        );
+    }
+    let detected = recs.iter().filter(|(r, _)| r.detected).count();
+    assert!(detected >= 22, "detected on {detected} of 24 frames");
+    let good = recs
+        .iter()
+        .filter(|(r, t)| r.bbox.is_some_and(|b| iou(&b, t) >= 0.5))
+        .count();
+    assert!(good >= 20, "IoU >= 0.5 on {good} of 24 frames");
+    assert!(recs.iter().any(|(r, _)| r.source == Source::Detect));
+    assert!(
+        recs.iter().any(|(r, _)| r.source == Source::Track),
+        "the tracker carried frames"
+    );
+    assert_eq!(recs.last().unwrap().0.decision, Decision::Land);
+    // SIFT refinement happens on schedule, not on every frame.
+    let detects = recs
+        .iter()
+        .filter(|(r, _)| r.source == Source::Detect)
+        .count();
+    assert!(detects <= 8, "{detects} detections in 24 frames");
+}
+
+#[test]
+fn drifting_off_aborts_in_both_modes() {
+    for mode in [DecisionMode::Default, DecisionMode::Paper] {
+        let mut cfg = Config::default();
+        cfg.decision.mode = mode;
+        // The runway slides right: after ~12 frames the static point is left of the box.
+        let recs = fly(cfg, 30, 6.0, |_| None);
+        let last = &recs.last().unwrap().0;
+        assert_eq!(
+            last.decision,
+            Decision::Abort,
+            "{mode:?}: counter {}",
+            last.counter
+        );
+    }
+}
+
+#[test]
+fn standby_until_landing_active_and_decode_failure_never_lands() {
+    let r = reference();
+    let cfg = Config::default();
+    let lib = library(&r, &cfg);
+    let mut m = Monitor::new(cfg, lib, camera(), None).unwrap();
+    let bg = background(7);
+    let (frame, _) = compose(&bg, &r, 1.0, W as f64 / 2.0, H as f64 / 2.0 + 10.0, 0.2);
+    let sample = |t: f64, active: bool| TelemetrySample {
+        time_s: t,
+        lat_deg: 50.0,
+        lon_deg: -1.0,
+        alt_m: 100.0,
+        roll_deg: 0.0,
+        pitch_deg: 0.0,
+        heading_deg: 90.0,
+        ground_speed_mps: Some(30.0),
+        track_deg: Some(90.0),
+        landing_active: active,
+    };
+    let mut i = 0u64;
+    let mut step = |m: &mut Monitor, img: Option<&RgbImage>, tel: Option<TelemetrySample>| {
+        let t = i as f64 / 10.0;
+        i += 1;
+        m.step(FrameInput {
+            index: i,
+            time_s: t,
+            image: img,
+            telemetry: tel.map(|mut s| {
+                s.time_s = t;
+                s
+            }),
+        })
+    };
+    for _ in 0..3 {
+        let r = step(&mut m, Some(&frame), Some(sample(0.0, false)));
+        assert_eq!(r.decision, Decision::Standby);
+        assert_eq!(r.source, Source::None, "no vision while inactive");
+    }
+    let mut last = Decision::Standby;
+    for _ in 0..8 {
+        last = step(&mut m, Some(&frame), Some(sample(0.0, true))).decision;
+    }
+    assert_eq!(last, Decision::Land);
+    // A frame that failed to decode: skipped, said so, never LAND.
+    let r = step(&mut m, None, Some(sample(0.0, true)));
+    assert_ne!(r.decision, Decision::Land);
+    assert!(
+        r.note.as_deref().unwrap_or("").contains("decode"),
+        "{:?}",
+        r.note
+    );
+    // A telemetry gap after activation: STANDBY (the default gap action), never LAND.
+    let r = step(&mut m, Some(&frame), None);
+    assert_eq!(r.decision, Decision::Standby);
+    assert!(
+        r.note.as_deref().unwrap_or("").contains("telemetry"),
+        "{:?}",
+        r.note
+    );
+    // Telemetry back: LAND again.
+    let r = step(&mut m, Some(&frame), Some(sample(0.0, true)));
+    assert_eq!(r.decision, Decision::Land);
+}
+
+#[test]
+fn blank_frames_give_no_detection_and_no_land() {
+    let r = reference();
+    let cfg = Config::default();
+    let lib = library(&r, &cfg);
+    let mut m = Monitor::new(cfg, lib, camera(), None).unwrap();
+    let bg = background(3);
+    for i in 0..6 {
+        let rec = m.step(FrameInput {
+            index: i,
+            time_s: i as f64 / 10.0,
+            image: Some(&bg),
+            telemetry: None,
+        });
+        assert!(!rec.detected, "frame {i}: false detection {:?}", rec.bbox);
+        assert_ne!(rec.decision, Decision::Land);
+    }
+}
