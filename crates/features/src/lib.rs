@@ -9,6 +9,7 @@
 // Index loops mirror the reference formulas; negated comparisons deliberately treat NaN as failure.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod draw;
 pub mod homography;
 pub mod matching;
 pub mod sift;

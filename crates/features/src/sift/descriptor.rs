@@ -7,7 +7,7 @@ use super::params::{
     DESCR_HIST_BINS, DESCR_LEN, DESCR_MAG_THR, DESCR_SCL_FCTR, DESCR_WIDTH, INT_DESCR_FCTR,
 };
 use super::scalespace::Plane;
-use super::util::atan2_deg;
+use super::util::{round_even, SampleScratch};
 
 const D: usize = DESCR_WIDTH;
 const NB: usize = DESCR_HIST_BINS;
@@ -16,24 +16,34 @@ const HIST_LEN: usize = (D + 2) * (D + 2) * (NB + 2);
 /// Computes the descriptor of a keypoint at `(x, y)` (octave pixels) with orientation
 /// `ori` (degrees, histogram convention, i.e. `360 - KeyPoint::angle`) and scale `scl`
 /// (σ in octave pixels) on Gaussian level `img`.
-pub(crate) fn compute(img: &Plane, x: f32, y: f32, ori: f32, scl: f32, out: &mut [u8; DESCR_LEN]) {
-    let px = x.round_ties_even() as i64;
-    let py = y.round_ties_even() as i64;
+pub(crate) fn compute(
+    img: &Plane,
+    x: f32,
+    y: f32,
+    ori: f32,
+    scl: f32,
+    out: &mut [u8; DESCR_LEN],
+    sc: &mut SampleScratch,
+) {
+    let px = round_even(x) as i64;
+    let py = round_even(y) as i64;
     let ori_rad = ori * (std::f32::consts::PI / 180.0);
     let (mut sin_t, mut cos_t) = ori_rad.sin_cos();
     let bins_per_deg = NB as f32 / 360.0;
     let exp_scale = -1.0 / (D as f32 * D as f32 * 0.5);
     let hist_width = DESCR_SCL_FCTR * scl;
     let diag = ((img.w as f64).powi(2) + (img.h as f64).powi(2)).sqrt() as i64;
-    let radius =
-        ((hist_width * std::f32::consts::SQRT_2 * (D as f32 + 1.0) * 0.5).round_ties_even() as i64)
-            .min(diag)
-            .max(0);
+    let radius = (round_even(hist_width * std::f32::consts::SQRT_2 * (D as f32 + 1.0) * 0.5)
+        as i64)
+        .min(diag)
+        .max(0);
     cos_t /= hist_width;
     sin_t /= hist_width;
     let (rows, cols) = (img.h as i64, img.w as i64);
-    let mut hist = [0f32; HIST_LEN];
     let half = D as f32 / 2.0 - 0.5;
+    sc.clear();
+    // Pass 1: the samples inside the rotated grid (and the image), their gradients,
+    // window arguments and grid coordinates.
     for i in -radius..=radius {
         let r = py + i;
         if r <= 0 || r >= rows - 1 {
@@ -43,11 +53,9 @@ pub(crate) fn compute(img: &Plane, x: f32, y: f32, ori: f32, scl: f32, out: &mut
         let mid = img.row(r as usize);
         let dn = img.row((r + 1) as usize);
         let fi = i as f32;
-        for j in -radius..=radius {
-            let c = px + j;
-            if c <= 0 || c >= cols - 1 {
-                continue;
-            }
+        let j0 = (-radius).max(1 - px);
+        let j1 = radius.min(cols - 2 - px);
+        for j in j0..=j1 {
             let fj = j as f32;
             let c_rot = fj * cos_t - fi * sin_t;
             let r_rot = fj * sin_t + fi * cos_t;
@@ -56,15 +64,21 @@ pub(crate) fn compute(img: &Plane, x: f32, y: f32, ori: f32, scl: f32, out: &mut
             if !(rbin > -1.0 && rbin < D as f32 && cbin > -1.0 && cbin < D as f32) {
                 continue;
             }
-            let cu = c as usize;
-            let dx = mid[cu + 1] - mid[cu - 1];
-            let dy = up[cu] - dn[cu];
-            let wgt = ((c_rot * c_rot + r_rot * r_rot) * exp_scale).exp();
-            let o = atan2_deg(dy, dx);
-            let mag = (dx * dx + dy * dy).sqrt() * wgt;
-            let obin = (o - ori) * bins_per_deg;
-            accumulate(&mut hist, rbin, cbin, obin, mag);
+            let cu = (px + j) as usize;
+            sc.dx.push(mid[cu + 1] - mid[cu - 1]);
+            sc.dy.push(up[cu] - dn[cu]);
+            sc.warg.push((c_rot * c_rot + r_rot * r_rot) * exp_scale);
+            sc.a.push(rbin);
+            sc.b.push(cbin);
         }
+    }
+    // Pass 2 (vectorised): orientations and weighted magnitudes.
+    sc.finish();
+    // Pass 3: tri-linear accumulation.
+    let mut hist = [0f32; HIST_LEN];
+    for k in 0..sc.dx.len() {
+        let obin = (sc.ori[k] - ori) * bins_per_deg;
+        accumulate(&mut hist, sc.a[k], sc.b[k], obin, sc.wmag[k]);
     }
     finish(&hist, out);
 }
@@ -72,9 +86,10 @@ pub(crate) fn compute(img: &Plane, x: f32, y: f32, ori: f32, scl: f32, out: &mut
 /// Tri-linear accumulation of one sample into the padded histogram.
 #[inline(always)]
 fn accumulate(hist: &mut [f32; HIST_LEN], rbin: f32, cbin: f32, obin: f32, mag: f32) {
-    let r0 = rbin.floor();
-    let c0 = cbin.floor();
-    let o0f = obin.floor();
+    // rbin, cbin > -1 and |obin| < 8 + 1: floor through truncation of a positive value.
+    let r0 = ((rbin + 1.0) as i64 - 1) as f32;
+    let c0 = ((cbin + 1.0) as i64 - 1) as f32;
+    let o0f = ((obin + 16.0) as i64 - 16) as f32;
     let (rb, cb, ob) = (rbin - r0, cbin - c0, obin - o0f);
     let mut o0 = o0f as i64;
     if o0 < 0 {
@@ -164,7 +179,15 @@ mod tests {
     fn descriptor_is_normalised_and_clamped() {
         let p = textured(64, 64);
         let mut d = [0u8; DESCR_LEN];
-        compute(&p, 32.3, 31.7, 40.0, 2.5, &mut d);
+        compute(
+            &p,
+            32.3,
+            31.7,
+            40.0,
+            2.5,
+            &mut d,
+            &mut SampleScratch::default(),
+        );
         let n: f32 = d
             .iter()
             .map(|&v| f32::from(v) * f32::from(v))
@@ -179,7 +202,15 @@ mod tests {
         let mut p = Plane::default();
         p.reshape(40, 40);
         let mut d = [7u8; DESCR_LEN];
-        compute(&p, 20.0, 20.0, 0.0, 2.0, &mut d);
+        compute(
+            &p,
+            20.0,
+            20.0,
+            0.0,
+            2.0,
+            &mut d,
+            &mut SampleScratch::default(),
+        );
         assert!(d.iter().all(|&v| v == 0));
     }
 
@@ -188,7 +219,7 @@ mod tests {
         let p = textured(12, 9);
         let mut d = [0u8; DESCR_LEN];
         for &(x, y) in &[(0.0, 0.0), (11.4, 8.6), (5.0, 4.0)] {
-            compute(&p, x, y, 359.9, 6.0, &mut d);
+            compute(&p, x, y, 359.9, 6.0, &mut d, &mut SampleScratch::default());
         }
     }
 }

@@ -42,6 +42,7 @@ impl DetectParams {
     }
 }
 
+#[cfg_attr(not(debug_assertions), allow(dead_code))]
 #[inline]
 fn is_extremum(prev: &Plane, cur: &Plane, next: &Plane, r: usize, c: usize, val: f32) -> bool {
     let w = cur.w;
@@ -68,6 +69,62 @@ fn is_extremum(prev: &Plane, cur: &Plane, next: &Plane, r: usize, c: usize, val:
     }
 }
 
+/// Flags (1) the columns `c` of row `r` whose value beats the pre-threshold and is a
+/// maximum or minimum of its 26 neighbours; branch-free so that it vectorises.
+#[inline(always)]
+fn row_mask_impl(prev: &Plane, cur: &Plane, next: &Plane, r: usize, thr: f32, mask: &mut [u8]) {
+    let w = cur.w;
+    let n = w - 2;
+    fn rows(p: &Plane, r: usize, w: usize) -> [&[f32]; 3] {
+        [
+            &p.data[(r - 1) * w..r * w],
+            &p.data[r * w..(r + 1) * w],
+            &p.data[(r + 1) * w..(r + 2) * w],
+        ]
+    }
+    let (pr, cr, nr) = (rows(prev, r, w), rows(cur, r, w), rows(next, r, w));
+    let centre = &cr[1][1..1 + n];
+    let mask = &mut mask[..n];
+    for (k, m) in mask.iter_mut().enumerate() {
+        let v = centre[k];
+        let mut ge = v > thr;
+        let mut le = v < -thr;
+        for rr in [&pr, &cr, &nr] {
+            for row in rr.iter() {
+                let a = row[k];
+                let b = row[k + 1];
+                let c = row[k + 2];
+                ge &= (v >= a) & (v >= b) & (v >= c);
+                le &= (v <= a) & (v <= b) & (v <= c);
+            }
+        }
+        *m = u8::from(ge | le);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn row_mask_avx2(
+    prev: &Plane,
+    cur: &Plane,
+    next: &Plane,
+    r: usize,
+    thr: f32,
+    mask: &mut [u8],
+) {
+    row_mask_impl(prev, cur, next, r, thr, mask)
+}
+
+fn row_mask(prev: &Plane, cur: &Plane, next: &Plane, r: usize, thr: f32, mask: &mut [u8]) {
+    #[cfg(target_arch = "x86_64")]
+    if super::scalespace::has_avx2_fma() {
+        // SAFETY: AVX2 is available (checked at run time).
+        unsafe { row_mask_avx2(prev, cur, next, r, thr, mask) };
+        return;
+    }
+    row_mask_impl(prev, cur, next, r, thr, mask)
+}
+
 /// Finds and refines the extrema of DoG layer `layer` of octave `o`, appending to `out`.
 /// Only rows in `rows` (a sub-range of the valid rows) are scanned.
 pub(crate) fn scan_layer(
@@ -88,16 +145,15 @@ pub(crate) fn scan_layer(
     let thr = p.pre_threshold();
     let r0 = rows.start.max(IMG_BORDER);
     let r1 = rows.end.min(h - IMG_BORDER);
+    let mut mask = vec![0u8; w];
     for r in r0..r1 {
-        let row = &cur.data[r * w..(r + 1) * w];
+        // mask[k] is column k + 1.
+        row_mask(prev, cur, next, r, thr, &mut mask);
         for c in IMG_BORDER..w - IMG_BORDER {
-            let val = row[c];
-            if val.abs() <= thr {
+            if mask[c - 1] == 0 {
                 continue;
             }
-            if !is_extremum(prev, cur, next, r, c, val) {
-                continue;
-            }
+            debug_assert!(is_extremum(prev, cur, next, r, c, cur.data[r * w + c]));
             if let Some(e) = refine(pyr, o, layer, r, c, p) {
                 out.push(e);
             }

@@ -22,6 +22,7 @@ use detect::{DetectParams, Extremum};
 pub use params::SiftParams;
 use params::{ORI_HIST_BINS, ORI_RADIUS, ORI_SIG_FCTR};
 use scalespace::Pyramid;
+use util::SampleScratch;
 
 /// Margin (input pixels) kept around a region of interest so that keypoints near its
 /// edge still see their neighbourhood.
@@ -207,7 +208,7 @@ impl Sift {
         };
         let first_octave: i32 = if p.upsample { -1 } else { 0 };
         let sigma = p.sigma;
-        let orient = |e: &Extremum| -> Vec<Candidate> {
+        let orient = |sc: &mut SampleScratch, e: &Extremum| -> Vec<Candidate> {
             let mut out = Vec::new();
             let size_base = sigma
                 * 2f32.powf((e.layer as f32 + e.xi) / layers as f32)
@@ -223,6 +224,7 @@ impl Sift {
                 (ORI_RADIUS * scl_octv).round_ties_even() as i64,
                 ORI_SIG_FCTR * scl_octv,
                 &mut hist,
+                sc,
             );
             let mut angles = Vec::new();
             orient::peak_angles(&hist, maxv, &mut angles);
@@ -255,9 +257,18 @@ impl Sift {
             out
         };
         let mut cands: Vec<Candidate> = if par {
-            extrema.par_iter().map(orient).collect::<Vec<_>>().concat()
+            extrema
+                .par_iter()
+                .map_init(SampleScratch::default, orient)
+                .collect::<Vec<_>>()
+                .concat()
         } else {
-            extrema.iter().map(orient).collect::<Vec<_>>().concat()
+            let mut sc = SampleScratch::default();
+            extrema
+                .iter()
+                .map(|e| orient(&mut sc, e))
+                .collect::<Vec<_>>()
+                .concat()
         };
         // Inside the region of interest (rounded position), as OpenCV's mask filter.
         cands.retain(|c| {
@@ -291,19 +302,23 @@ impl Sift {
                 cands = idx.into_iter().map(|i| cands[i]).collect();
             }
         }
-        let describe = |c: &Candidate| {
+        let describe = |sc: &mut SampleScratch, c: &Candidate| {
             let mut d = [0u8; params::DESCR_LEN];
             let mut ori = 360.0 - c.kp.angle;
             if (ori - 360.0).abs() < f32::EPSILON {
                 ori = 0.0;
             }
-            descriptor::compute(pyr.g(c.octave, c.layer), c.ox, c.oy, ori, c.scl, &mut d);
+            descriptor::compute(pyr.g(c.octave, c.layer), c.ox, c.oy, ori, c.scl, &mut d, sc);
             d
         };
         let descriptors: Vec<[u8; 128]> = if par {
-            cands.par_iter().map(describe).collect()
+            cands
+                .par_iter()
+                .map_init(SampleScratch::default, describe)
+                .collect()
         } else {
-            cands.iter().map(describe).collect()
+            let mut sc = SampleScratch::default();
+            cands.iter().map(|c| describe(&mut sc, c)).collect()
         };
         Features {
             keypoints: cands.into_iter().map(|c| c.kp).collect(),

@@ -4,7 +4,7 @@
 
 use super::params::{ORI_HIST_BINS, ORI_PEAK_RATIO};
 use super::scalespace::Plane;
-use super::util::atan2_deg;
+use super::util::{round_even, SampleScratch};
 
 /// The smoothed orientation histogram around integer `(x, y)` of `img`; returns its maximum.
 pub(crate) fn orientation_hist(
@@ -14,12 +14,14 @@ pub(crate) fn orientation_hist(
     radius: i64,
     sigma: f32,
     hist: &mut [f32; ORI_HIST_BINS],
+    sc: &mut SampleScratch,
 ) -> f32 {
     const N: usize = ORI_HIST_BINS;
     let mut temp = [0f32; N + 4];
     let expf_scale = -1.0 / (2.0 * sigma * sigma);
     let (w, h) = (img.w as i64, img.h as i64);
     let (px, py) = (x as i64, y as i64);
+    sc.clear();
     for i in -radius..=radius {
         let yy = py + i;
         if yy <= 0 || yy >= h - 1 {
@@ -28,26 +30,25 @@ pub(crate) fn orientation_hist(
         let up = img.row((yy - 1) as usize);
         let mid = img.row(yy as usize);
         let dn = img.row((yy + 1) as usize);
-        for j in -radius..=radius {
-            let xx = px + j;
-            if xx <= 0 || xx >= w - 1 {
-                continue;
-            }
-            let xu = xx as usize;
-            let dx = mid[xu + 1] - mid[xu - 1];
-            let dy = up[xu] - dn[xu];
-            let wgt = (((i * i + j * j) as f32) * expf_scale).exp();
-            let ori = atan2_deg(dy, dx);
-            let mag = (dx * dx + dy * dy).sqrt();
-            let mut bin = ((N as f32 / 360.0) * ori).round_ties_even() as i64;
-            if bin >= N as i64 {
-                bin -= N as i64;
-            }
-            if bin < 0 {
-                bin += N as i64;
-            }
-            temp[bin as usize + 2] += wgt * mag;
+        let j0 = (-radius).max(1 - px);
+        let j1 = radius.min(w - 2 - px);
+        for j in j0..=j1 {
+            let xu = (px + j) as usize;
+            sc.dx.push(mid[xu + 1] - mid[xu - 1]);
+            sc.dy.push(up[xu] - dn[xu]);
+            sc.warg.push(((i * i + j * j) as f32) * expf_scale);
         }
+    }
+    sc.finish();
+    for k in 0..sc.dx.len() {
+        let mut bin = round_even((N as f32 / 360.0) * sc.ori[k]) as i64;
+        if bin >= N as i64 {
+            bin -= N as i64;
+        }
+        if bin < 0 {
+            bin += N as i64;
+        }
+        temp[bin as usize + 2] += sc.wmag[k];
     }
     // Circular smoothing with (1 4 6 4 1) / 16.
     temp[1] = temp[N + 1];
@@ -112,7 +113,7 @@ mod tests {
             }
         }
         let mut h = [0f32; ORI_HIST_BINS];
-        let m = orientation_hist(&p, 20, 20, 8, 3.0, &mut h);
+        let m = orientation_hist(&p, 20, 20, 8, 3.0, &mut h, &mut SampleScratch::default());
         let mut a = Vec::new();
         peak_angles(&h, m, &mut a);
         assert_eq!(a.len(), 1);
@@ -124,7 +125,7 @@ mod tests {
                 p.data[y * 41 + x] = y as f32 * 2.0;
             }
         }
-        let m = orientation_hist(&p, 20, 20, 8, 3.0, &mut h);
+        let m = orientation_hist(&p, 20, 20, 8, 3.0, &mut h, &mut SampleScratch::default());
         peak_angles(&h, m, &mut a);
         assert_eq!(a.len(), 1);
         assert!((a[0] - 90.0).abs() < 1e-3, "{a:?}");
@@ -135,7 +136,7 @@ mod tests {
         let mut p = Plane::default();
         p.reshape(21, 21);
         let mut h = [0f32; ORI_HIST_BINS];
-        let m = orientation_hist(&p, 10, 10, 5, 2.0, &mut h);
+        let m = orientation_hist(&p, 10, 10, 5, 2.0, &mut h, &mut SampleScratch::default());
         let mut a = Vec::new();
         peak_angles(&h, m, &mut a);
         assert!(a.is_empty());
