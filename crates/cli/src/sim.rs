@@ -1,10 +1,161 @@
-//! `glidepath sim`.
+//! `glidepath sim`: render a synthetic approach scenario (or the standard suite).
+
+use anyhow::{bail, Context};
+use glidepath_sim::{render_scenario, render_suite, suite_plan, Profile, SimConfig, Weather};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
 
 /// Arguments of `glidepath sim`.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Output scenario directory (with --suite: the suite directory).
+    pub out: PathBuf,
+    /// Flight profile: nominal, crosswind, off-track, turn-onto-final, go-around.
+    #[arg(long, default_value = "nominal")]
+    pub profile: String,
+    /// Weather: clear, haze, fog, rain, dusk, night.
+    #[arg(long, default_value = "clear")]
+    pub weather: String,
+    /// Seed of trajectory, turbulence and noise (and of the world unless --scene-seed).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Seed of the world (runway, airfield, landscape); default: --seed.
+    #[arg(long)]
+    pub scene_seed: Option<u64>,
+    /// Number of frames.
+    #[arg(long, default_value_t = 200)]
+    pub frames: usize,
+    /// Frames per second (the flight lasts (frames - 1) / fps seconds).
+    #[arg(long, default_value_t = 5.0)]
+    pub fps: f64,
+    /// Image size WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720")]
+    pub size: String,
+    /// Horizontal field of view, degrees.
+    #[arg(long, default_value_t = 56.0)]
+    pub hfov: f64,
+    /// A runway.json to place in the world instead of a seeded runway.
+    #[arg(long)]
+    pub runway: Option<PathBuf>,
+    /// Also render refs/ from a clear-weather prior flight.
+    #[arg(long)]
+    pub refs: bool,
+    /// Write PNG frames instead of JPEG.
+    #[arg(long)]
+    pub png: bool,
+    /// Render the standard suite into OUT.
+    #[arg(long)]
+    pub suite: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--size {s}: expected WIDTHxHEIGHT"))?;
+    Ok((
+        w.trim()
+            .parse()
+            .with_context(|| format!("--size {s}: bad width"))?,
+        h.trim()
+            .parse()
+            .with_context(|| format!("--size {s}: bad height"))?,
+    ))
+}
+
+fn bar(total: u64, quiet: bool) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(total);
+    if let Ok(st) = ProgressStyle::with_template(
+        "{msg:>22} [{bar:40}] {pos}/{len} frames, {per_sec}, eta {eta}",
+    ) {
+        pb.set_style(st.progress_chars("=> "));
+    }
+    pb
+}
 
 /// Runs the subcommand.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`glidepath sim` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let Some(profile) = Profile::parse(&args.profile) else {
+        bail!(
+            "--profile {}: expected nominal, crosswind, off-track, turn-onto-final or go-around",
+            args.profile
+        )
+    };
+    let Some(weather) = Weather::parse(&args.weather) else {
+        bail!(
+            "--weather {}: expected clear, haze, fog, rain, dusk or night",
+            args.weather
+        )
+    };
+    let (width, height) = parse_size(&args.size)?;
+    let runway = match &args.runway {
+        Some(p) => Some(glidepath_io::read_runway(p)?),
+        None => None,
+    };
+    let cfg = SimConfig {
+        profile,
+        weather,
+        seed: args.seed,
+        scene_seed: args.scene_seed,
+        frames: args.frames,
+        fps: args.fps,
+        width,
+        height,
+        hfov_deg: args.hfov,
+        runway,
+        refs: args.refs,
+        png: args.png,
+        ..SimConfig::default()
+    };
+    let t0 = std::time::Instant::now();
+    if args.suite {
+        let plan = suite_plan(&cfg);
+        let total: usize = plan.iter().map(|e| e.config.frames).sum();
+        let pb = bar(total as u64, args.quiet);
+        pb.set_message("building world");
+        let names: Vec<String> = plan.iter().map(|e| e.name.clone()).collect();
+        let offsets: Vec<usize> = plan
+            .iter()
+            .scan(0, |acc, e| {
+                let o = *acc;
+                *acc += e.config.frames;
+                Some(o)
+            })
+            .collect();
+        let cb = |i: usize, _n: usize, d: usize, _t: usize| {
+            pb.set_message(names.get(i).cloned().unwrap_or_default());
+            pb.set_position((offsets.get(i).copied().unwrap_or(0) + d) as u64);
+        };
+        let dirs = render_suite(&args.out, &cfg, Some(&cb))?;
+        pb.finish_and_clear();
+        let secs = t0.elapsed().as_secs_f64();
+        println!(
+            "wrote {} scenarios ({} frames) to {} in {:.1} s ({:.1} frames/s)",
+            dirs.len(),
+            total,
+            args.out.display(),
+            secs,
+            total as f64 / secs
+        );
+    } else {
+        let pb = bar(cfg.frames as u64, args.quiet);
+        pb.set_message(format!("{} {}", weather.name(), profile.name()));
+        let cb = |d: usize, _n: usize| pb.set_position(d as u64);
+        render_scenario(&args.out, &cfg, Some(&cb))?;
+        pb.finish_and_clear();
+        let secs = t0.elapsed().as_secs_f64();
+        println!(
+            "wrote {} frames to {} in {:.1} s ({:.1} frames/s including world build)",
+            cfg.frames,
+            args.out.display(),
+            secs,
+            cfg.frames as f64 / secs
+        );
+    }
+    Ok(())
 }
