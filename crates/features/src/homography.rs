@@ -19,6 +19,11 @@ use crate::{FeatureError, Homography, RansacParams};
 
 type M3 = [[f64; 3]; 3];
 
+/// Iterations run even when the adaptive count says fewer would do: a model with many
+/// loose inliers can otherwise stop the search before the best basin is found (cheap:
+/// scoring is linear in the correspondences).
+const MIN_ITERS: usize = 200;
+
 /// A small deterministic generator (SplitMix64).
 #[derive(Debug, Clone)]
 struct Rng(u64);
@@ -561,10 +566,10 @@ pub fn find_homography(
             if denom < 0.0 {
                 let need = ((1.0 - conf).ln() / denom).ceil();
                 if need.is_finite() && need >= 0.0 {
-                    max_iters = max_iters.min((need as usize).max(1));
+                    max_iters = max_iters.min((need as usize).max(MIN_ITERS));
                 }
             } else {
-                max_iters = max_iters.min(it);
+                max_iters = max_iters.min(it.max(MIN_ITERS));
             }
             best = Some(cand);
         }

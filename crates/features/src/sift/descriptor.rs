@@ -86,10 +86,19 @@ pub(crate) fn compute(
 /// Tri-linear accumulation of one sample into the padded histogram.
 #[inline(always)]
 fn accumulate(hist: &mut [f32; HIST_LEN], rbin: f32, cbin: f32, obin: f32, mag: f32) {
-    // rbin, cbin > -1 and |obin| < 8 + 1: floor through truncation of a positive value.
-    let r0 = ((rbin + 1.0) as i64 - 1) as f32;
-    let c0 = ((cbin + 1.0) as i64 - 1) as f32;
-    let o0f = ((obin + 16.0) as i64 - 16) as f32;
+    // Exact floor without a libm call (truncate, then step down for negative fractions).
+    #[inline(always)]
+    fn floor(v: f32) -> f32 {
+        let t = v as i64 as f32;
+        if t > v {
+            t - 1.0
+        } else {
+            t
+        }
+    }
+    let r0 = floor(rbin);
+    let c0 = floor(cbin);
+    let o0f = floor(obin);
     let (rb, cb, ob) = (rbin - r0, cbin - c0, obin - o0f);
     let mut o0 = o0f as i64;
     if o0 < 0 {
@@ -99,6 +108,12 @@ fn accumulate(hist: &mut [f32; HIST_LEN], rbin: f32, cbin: f32, obin: f32, mag: 
         o0 -= NB as i64;
     }
     let (r0, c0) = (r0 as i64, c0 as i64);
+    if !(-1..D as i64).contains(&r0)
+        || !(-1..D as i64).contains(&c0)
+        || !(0..NB as i64).contains(&o0)
+    {
+        return;
+    }
     let v_r1 = mag * rb;
     let v_r0 = mag - v_r1;
     let v_rc11 = v_r1 * cb;
@@ -195,6 +210,21 @@ mod tests {
             .sqrt();
         assert!((n - 512.0).abs() < 12.0, "norm {n}");
         assert!(d.iter().filter(|&&v| v > 0).count() > 30);
+    }
+
+    #[test]
+    fn accumulate_stays_in_bounds_at_bin_edges() {
+        let mut h = [0f32; HIST_LEN];
+        let edge = f32::from_bits(4.0f32.to_bits() - 1);
+        for (r, c, o) in [
+            (edge, edge, 7.999_999),
+            (-0.999_999, edge, -7.999_999),
+            (edge, -0.999_999, 8.0),
+        ] {
+            accumulate(&mut h, r, c, o, 1.0);
+        }
+        assert!(h.iter().all(|v| v.is_finite()));
+        assert!((h.iter().sum::<f32>() - 3.0).abs() < 1e-4);
     }
 
     #[test]
