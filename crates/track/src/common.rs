@@ -192,8 +192,21 @@ pub(crate) fn gaussian_labels(w: usize, h: usize, sigma: f32) -> Vec<f32> {
     out
 }
 
-/// Judges loss from the peak-to-sidelobe ratio: lost when it is below an absolute floor or
-/// below a fraction of its running mean over tracked frames.
+/// What a frame's peak-to-sidelobe ratio says about the target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Verdict {
+    /// Confident: move, rescale and learn.
+    Tracked,
+    /// A sudden drop against the running mean (occlusion, blur, distractor): reported lost,
+    /// the box follows the peak only if it is near, the model is not updated.
+    Uncertain,
+    /// Below the absolute floor (flat, black, saturated or unrelated frame): reported lost and
+    /// the box is held.
+    Lost,
+}
+
+/// Judges loss from the peak-to-sidelobe ratio: lost when it is below an absolute floor,
+/// uncertain when below a fraction of its running mean.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct LossJudge {
     abs: f32,
@@ -213,16 +226,28 @@ impl LossJudge {
         }
     }
 
-    /// True if a frame with this PSR is lost; tracked frames update the running mean.
-    pub fn lost(&mut self, psr: f32) -> bool {
-        // the relative test starts after a few tracked frames (the first update after `init`
-        // sees the training frame's own peak)
-        let lost = psr.is_nan() || psr < self.abs || (self.n >= 4 && psr < self.rel * self.mean);
-        if !lost {
-            self.n += 1;
-            let a = (1.0 / self.n as f32).max(0.1);
-            self.mean += a * (psr - self.mean);
+    /// The verdict for a frame with this PSR; frames above the floor update the running mean
+    /// (quickly at first, then with rate 0.05).
+    pub fn judge(&mut self, psr: f32) -> Verdict {
+        if psr.is_nan() || psr < self.abs {
+            return Verdict::Lost;
         }
-        lost
+        // the relative test starts after a few frames (the first update after `init` sees
+        // the training frame's own peak)
+        let v = if self.n >= 4 && psr < self.rel * self.mean {
+            Verdict::Uncertain
+        } else {
+            Verdict::Tracked
+        };
+        self.n += 1;
+        let a = (1.0 / self.n as f32).max(0.05);
+        self.mean += a * (psr - self.mean);
+        v
     }
+}
+
+/// Whether a displacement (dx, dy) is small enough to follow while uncertain: within half
+/// the target's larger side.
+pub(crate) fn near(dx: f32, dy: f32, tw: f32, th: f32) -> bool {
+    (dx * dx + dy * dy).sqrt() <= 0.5 * tw.max(th)
 }

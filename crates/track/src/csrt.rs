@@ -13,6 +13,7 @@ use crate::common::{
     check_frame, gaussian_labels, nice_size, patch_std, peak_subpixel, psr, validate_init, wrap,
     LossJudge,
 };
+use crate::common::{near, Verdict};
 use crate::features::{extract, hann2, sample_rgb, FeatScratch, FeatureSet};
 use crate::fft::Fft2;
 use crate::scale::{ScaleFilter, ScaleParams};
@@ -53,6 +54,10 @@ pub struct CsrtParams {
     /// The target is also reported lost when the PSR falls below this fraction of its running
     /// mean over tracked frames.
     pub psr_relative_lost: f32,
+    /// On uncertain frames (PSR well below its running mean, reported lost) with the peak
+    /// near the last position, the tracker still moves, rescales and learns, at this fraction
+    /// of the learning rates; 0 holds the model.
+    pub uncertain_lr: f32,
     /// Feature channels.
     pub features: FeatureSet,
     /// Scale filter.
@@ -76,6 +81,7 @@ impl Default for CsrtParams {
             hist_lr: 0.04,
             psr_lost: 5.0,
             psr_relative_lost: 0.6,
+            uncertain_lr: 0.0,
             features: FeatureSet::default(),
             scale: ScaleParams::default(),
         }
@@ -499,24 +505,38 @@ impl Tracker for Csrt {
         } else {
             psr(&st.resp, cw, chh, px, py, ex.min(cw / 3), ey.min(chh / 3))
         };
-        let lost = st.judge.lost(conf);
-        if lost {
+        let verdict = st.judge.judge(conf);
+        if verdict == Verdict::Lost {
             return Ok(TrackOutput {
                 rect: st.target_rect(),
                 confidence: conf,
                 lost: true,
             });
         }
+        let step = cell as f32 / st.ratio * st.scale;
+        let (dx, dy) = (wrap(fx, cw) * step, wrap(fy, chh) * step);
+        let (fw, fh) = (frame.width() as f32, frame.height() as f32);
+        let uncertain = verdict == Verdict::Uncertain;
+        if uncertain {
+            let (tw, th) = (st.target.0 * st.scale, st.target.1 * st.scale);
+            if !near(dx, dy, tw, th) || p.uncertain_lr <= 0.0 {
+                if near(dx, dy, tw, th) {
+                    st.cx = (st.cx + dx).clamp(0.0, fw - 1.0);
+                    st.cy = (st.cy + dy).clamp(0.0, fh - 1.0);
+                }
+                return Ok(TrackOutput {
+                    rect: st.target_rect(),
+                    confidence: conf,
+                    lost: true,
+                });
+            }
+        }
         // detection reliability per channel: 1 - min(second peak / first peak, 0.5)
         for c in 0..k {
             st.det_rel[c] = detection_reliability(&st.spat[c], cw, chh, ex, ey);
         }
-        let step = cell as f32 / st.ratio * st.scale;
-        let ncx = st.cx + wrap(fx, cw) * step;
-        let ncy = st.cy + wrap(fy, chh) * step;
-        let (fw, fh) = (frame.width() as f32, frame.height() as f32);
-        st.cx = ncx.clamp(0.0, fw - 1.0);
-        st.cy = ncy.clamp(0.0, fh - 1.0);
+        st.cx = (st.cx + dx).clamp(0.0, fw - 1.0);
+        st.cy = (st.cy + dy).clamp(0.0, fh - 1.0);
         // scale
         let (tw, th) = (st.target.0 * st.scale, st.target.1 * st.scale);
         let ds = st.scale_filter.detect(frame, st.cx, st.cy, tw, th);
@@ -526,7 +546,11 @@ impl Tracker for Csrt {
         st.segment(&p, false);
         st.features(p.features, cell);
         let lrn = st.learn(&p);
-        let lr = p.filter_lr;
+        let lr = if uncertain {
+            p.filter_lr * p.uncertain_lr
+        } else {
+            p.filter_lr
+        };
         for c in 0..k {
             for (h, &v) in st.filters[c].iter_mut().zip(&st.hm[c]) {
                 *h = *h * (1.0 - lr) + v * lr;
@@ -543,7 +567,7 @@ impl Tracker for Csrt {
         Ok(TrackOutput {
             rect: st.target_rect(),
             confidence: conf,
-            lost: false,
+            lost: uncertain,
         })
     }
 

@@ -5,6 +5,7 @@ use crate::common::{
     check_frame, gaussian_labels, nice_size, patch_std, peak_subpixel, psr, validate_init, wrap,
     LossJudge,
 };
+use crate::common::{near, Verdict};
 use crate::features::{extract, hann2, sample_rgb, FeatScratch, FeatureSet};
 use crate::fft::Fft2;
 use crate::scale::{ScaleFilter, ScaleParams};
@@ -295,7 +296,8 @@ impl Tracker for Kcf {
         } else {
             psr(&st.resp, cw, chh, px, py, ex.min(cw / 3), ey.min(chh / 3))
         };
-        if st.judge.lost(conf) {
+        let verdict = st.judge.judge(conf);
+        if verdict == Verdict::Lost {
             return Ok(TrackOutput {
                 rect: st.rect(),
                 confidence: conf,
@@ -303,10 +305,22 @@ impl Tracker for Kcf {
             });
         }
         let step = p.cell as f32 / st.ratio * st.scale;
+        let (dx, dy) = (wrap(fx, cw) * step, wrap(fy, chh) * step);
         let (fw, fh) = (frame.width() as f32, frame.height() as f32);
-        st.cx = (st.cx + wrap(fx, cw) * step).clamp(0.0, fw - 1.0);
-        st.cy = (st.cy + wrap(fy, chh) * step).clamp(0.0, fh - 1.0);
         let (tw, th) = (st.target.0 * st.scale, st.target.1 * st.scale);
+        if verdict == Verdict::Uncertain {
+            if near(dx, dy, tw, th) {
+                st.cx = (st.cx + dx).clamp(0.0, fw - 1.0);
+                st.cy = (st.cy + dy).clamp(0.0, fh - 1.0);
+            }
+            return Ok(TrackOutput {
+                rect: st.rect(),
+                confidence: conf,
+                lost: true,
+            });
+        }
+        st.cx = (st.cx + dx).clamp(0.0, fw - 1.0);
+        st.cy = (st.cy + dy).clamp(0.0, fh - 1.0);
         let ds = st.scale_filter.detect(frame, st.cx, st.cy, tw, th);
         st.scale = (st.scale * ds).clamp(st.min_scale, st.max_scale);
         st.features(frame, &p);
