@@ -112,6 +112,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         png: args.png,
         ..SimConfig::default()
     };
+    let v = 1350.0 / cfg.duration().max(1e-9);
+    if !(15.0..=90.0).contains(&v) && !args.quiet {
+        eprintln!(
+            "note: {} frames at {} fps fly the approach in {:.1} s (about {:.0} m/s); \
+             frames/fps near 40 s gives a realistic speed",
+            cfg.frames,
+            cfg.fps,
+            cfg.duration(),
+            v
+        );
+    }
     let t0 = std::time::Instant::now();
     if args.suite {
         let plan = suite_plan(&cfg);

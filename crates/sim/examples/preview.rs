@@ -1,4 +1,5 @@
-//! Renders single preview frames: `cargo run -p glidepath-sim --release --example preview -- OUT_DIR [W H]`.
+//! Renders single preview frames: `cargo run -p glidepath-sim --release --example preview -- OUT_DIR [W H SEED TAU SMALL_W]`.
+//! With SMALL_W, each frame is also written downscaled to that width as `sim_<name>.png` (the docs/img previews).
 //! One PNG per weather (nominal profile, mid-approach) and per profile (clear weather).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -12,6 +13,7 @@ fn main() {
     let h: u32 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(720);
     let seed: u64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1);
     let tau: f64 = args.get(5).and_then(|s| s.parse().ok()).unwrap_or(0.5);
+    let small: Option<u32> = args.get(6).and_then(|s| s.parse().ok());
     std::fs::create_dir_all(&out).unwrap();
     let base = SimConfig {
         width: w,
@@ -41,6 +43,11 @@ fn main() {
         let img = render_frame(&scene, &spec);
         eprintln!("{name}: {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
         img.save(out.join(format!("{name}.png"))).unwrap();
+        if let Some(sw) = small {
+            let sh = sw * h / w;
+            let s = image::imageops::resize(&img, sw, sh, image::imageops::FilterType::Triangle);
+            s.save(out.join(format!("sim_{name}.png"))).unwrap();
+        }
     };
     for wth in [
         Weather::Clear,

@@ -24,7 +24,9 @@ pub use render::{
     render_buffer, render_frame, scene_lights, to_image, FrameSpec, Light, Weather, WeatherParams,
 };
 pub use scene::{designator_of, RunwayGeom, Scene, SceneDetail, SceneStyle};
-pub use traj::{on_track, Flight, Profile, State, AOA_DEG, CAMERA_HEIGHT_M, GLIDE_DEG};
+pub use traj::{
+    on_track, Flight, Profile, State, AOA_DEG, CAMERA_HEIGHT_M, GLIDE_DEG, NOMINAL_SPEED_MPS,
+};
 pub use truth::{image_polygon, image_runway, polygon_area, ImageRunway};
 
 use glidepath_io::{Camera, Runway};
@@ -64,7 +66,9 @@ pub struct SimConfig {
     pub scene_seed: Option<u64>,
     /// Number of frames.
     pub frames: usize,
-    /// Frame rate, frames per second (the profile's flight lasts `(frames - 1) / fps` seconds).
+    /// Frame rate, frames per second. The whole profile is flown in
+    /// `(frames - 1) / fps` seconds, so the ground speed follows from both
+    /// (about 34 m/s for the nominal profile at 200 frames and 5 fps).
     pub fps: f64,
     /// Image width, pixels.
     pub width: u32,

@@ -7,6 +7,8 @@ use crate::rng::Rng;
 pub const GLIDE_DEG: f64 = 3.0;
 /// Height of the camera above the wheels at touchdown, metres.
 pub const CAMERA_HEIGHT_M: f64 = 2.0;
+/// Approach speed used for the coordinated bank angle, m/s.
+pub const NOMINAL_SPEED_MPS: f64 = 34.0;
 /// Angle of attack on the approach, degrees (body nose above the flight path).
 pub const AOA_DEG: f64 = 2.0;
 
@@ -272,7 +274,12 @@ impl Flight {
         }
         let omega = dtr / (2.0 * w);
         let v = vel[0].hypot(vel[1]);
-        let roll = (v * omega / 9.81).atan().to_degrees();
+        // coordinated bank for the path's curvature at the nominal approach
+        // speed, so that attitude does not depend on how fast the frames are played
+        let curvature = omega / v.max(1.0);
+        let roll = (NOMINAL_SPEED_MPS * NOMINAL_SPEED_MPS * curvature / 9.81)
+            .atan()
+            .to_degrees();
         let gamma = vel[2].atan2(v.max(1e-6)).to_degrees();
         let crab = if self.profile == Profile::Crosswind {
             self.crab
