@@ -10,6 +10,7 @@
 //! - [`refs`] turns frames of a prior flight into a reference library.
 
 mod error;
+mod index;
 mod reader;
 mod sink;
 mod writer;

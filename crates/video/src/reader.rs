@@ -110,7 +110,7 @@ impl VideoReader {
         // a truncated or damaged media box (mdat) then cannot stop the index from
         // being read, and samples before the damage stay decodable.
         let mut scan = BufReader::new(file.try_clone().map_err(io_err)?);
-        let index = top_level_index(&path, &mut scan, file_len)?;
+        let (index, track_desc) = top_level_index(&path, &mut scan, file_len)?;
         let index_len = index.len() as u64;
         let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             mp4::Mp4Reader::read_header(std::io::Cursor::new(index), index_len)
@@ -118,29 +118,11 @@ impl VideoReader {
         .map_err(|_| container_err(&path, "the MP4 parser failed on this file (damaged index)"))?
         .map_err(|e| container_err(&path, format!("damaged index (moov box): {e}")))?;
         let movie_timescale = parsed.moov.mvhd.timescale;
-        let mut track_desc = Vec::new();
-        let mut chosen = None;
         let mut tracks: Vec<&mp4::Mp4Track> = parsed.tracks().values().collect();
         tracks.sort_by_key(|t| t.track_id());
-        for track in tracks {
-            let trak = &track.trak;
-            let stsd = &trak.mdia.minf.stbl.stsd;
-            let kind = if stsd.avc1.is_some() {
-                "avc1"
-            } else if stsd.hev1.is_some() {
-                "hev1"
-            } else if stsd.vp09.is_some() {
-                "vp09"
-            } else if stsd.mp4a.is_some() {
-                "mp4a"
-            } else {
-                "other"
-            };
-            track_desc.push(format!("track {}: {kind}", trak.tkhd.track_id));
-            if stsd.avc1.is_some() && chosen.is_none() {
-                chosen = Some(track);
-            }
-        }
+        let chosen = tracks
+            .into_iter()
+            .find(|t| t.trak.mdia.minf.stbl.stsd.avc1.is_some());
         let track = chosen.ok_or_else(|| VideoError::NoVideoTrack {
             path: path.clone(),
             detail: if track_desc.is_empty() {
@@ -399,10 +381,10 @@ fn top_level_index(
     path: &Path,
     r: &mut BufReader<File>,
     file_len: u64,
-) -> Result<Vec<u8>, VideoError> {
+) -> Result<(Vec<u8>, Vec<String>), VideoError> {
     let mut pos = 0u64;
     let mut ftyp: Option<Vec<u8>> = None;
-    let mut moov: Option<Vec<u8>> = None;
+    let mut moov: Option<(Vec<u8>, u64)> = None;
     let mut truncated_box: Option<String> = None;
     let mut fragmented = false;
     let read_at = |r: &mut BufReader<File>, at: u64, buf: &mut [u8]| -> std::io::Result<()> {
@@ -466,8 +448,8 @@ fn top_level_index(
                 })?;
                 if name == *b"ftyp" {
                     ftyp = Some(buf);
-                } else {
-                    moov = Some(buf);
+                } else if moov.is_none() {
+                    moov = Some((buf, pos));
                 }
             }
             b"moof" => fragmented = true,
@@ -484,7 +466,7 @@ fn top_level_index(
             "fragmented MP4 (moof boxes) is not supported; remux it with `ffmpeg -i IN -c copy -movflags +faststart OUT.mp4`",
         ));
     }
-    let Some(moov) = moov else {
+    let Some((moov, moov_at)) = moov else {
         let why = match truncated_box {
             Some(t) => format!(
                 "no index (moov box): the file is truncated ({t}) before its index was written"
@@ -501,8 +483,16 @@ fn top_level_index(
         f.extend_from_slice(&0u32.to_be_bytes());
         f
     });
-    out.extend_from_slice(&moov);
-    Ok(out)
+    // The header of the moov box was 8 or 16 bytes; rebuild from its payload.
+    let hdr = if u32::from_be_bytes([moov[0], moov[1], moov[2], moov[3]]) == 1 {
+        16
+    } else {
+        8
+    };
+    let rebuilt = crate::index::rebuild_moov(&moov[hdr..], moov_at)
+        .map_err(|m| container_err(path, format!("damaged index (moov box): {m}")))?;
+    out.extend_from_slice(&rebuilt.moov);
+    Ok((out, rebuilt.tracks))
 }
 
 /// Flattens the sample table of `trak` with every index checked.
@@ -518,6 +508,15 @@ fn sample_table(
         return Err(container_err(path, "video track timescale is 0"));
     }
     let n = stbl.stsz.sample_count as usize;
+    if n == 0 {
+        return Err(container_err(path, "the video track has no samples"));
+    }
+    if n > 20_000_000 {
+        return Err(container_err(
+            path,
+            format!("the video track claims {n} samples (more than 20 million)"),
+        ));
+    }
     let sizes: Vec<u32> = if stbl.stsz.sample_size > 0 {
         vec![stbl.stsz.sample_size; n]
     } else {

@@ -143,3 +143,53 @@ fn bit_rate_mode_spends_more_bits_for_more_quality() {
         "{results:?}"
     );
 }
+
+#[test]
+fn damaged_index_bytes_give_errors_not_panics() {
+    let dir = temp_dir("fuzz-index");
+    let path = dir.join("small.mp4");
+    let (w, h) = (64, 48);
+    let mut wr = VideoWriter::create(&path, w, h, 10.0).unwrap();
+    for k in 0..6u32 {
+        wr.write(&textured_frame(w, h, k), f64::from(k) / 10.0)
+            .unwrap();
+    }
+    wr.finish().unwrap();
+    let clean = std::fs::read(&path).unwrap();
+    let moov = clean.windows(4).position(|x| x == b"moov").unwrap() - 4;
+    let mut seed: u64 = 0x1234_5678_9abc_def1;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let bad = dir.join("bad.mp4");
+    let (mut opened, mut failed) = (0, 0);
+    for it in 0..300 {
+        let mut bytes = clean.clone();
+        for _ in 0..1 + rnd() % 4 {
+            let i = moov + (rnd() as usize) % (bytes.len() - moov);
+            bytes[i] = rnd() as u8;
+        }
+        std::fs::write(&bad, &bytes).unwrap();
+        if std::env::var("FUZZ_TRACE").is_ok() {
+            std::fs::write(dir.join(format!("case{it}.mp4")), &bytes).unwrap();
+            eprintln!("case {it}");
+        }
+        match VideoReader::open(&bad) {
+            Ok(r) => {
+                opened += 1;
+                // Decoding may fail; it must not panic, and must end.
+                let n = r.take(20).count();
+                assert!(n <= 20);
+            }
+            Err(e) => {
+                failed += 1;
+                assert!(e.to_string().contains("bad.mp4"), "{e}");
+            }
+        }
+    }
+    eprintln!("damaged index: {opened} opened, {failed} refused with an error");
+    assert!(failed > 0);
+}
