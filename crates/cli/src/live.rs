@@ -1,10 +1,327 @@
-//! `glidepath live`.
+//! `glidepath live`: the monitor on live telemetry (MAVLink, X-Plane or a
+//! recorded .tlog) and frames (image directory or video file at their real
+//! rate), with the decision sent back to the autopilot. See docs/live.md.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::{bail, Context};
+use glidepath_io::{read_camera, read_references, read_runway, FrameSource, Scenario};
+use glidepath_link::decision_out::DecisionOutConfig;
+use glidepath_link::frames::{list_images, Pace};
+use glidepath_link::live::{run_live, FailSafe, FrameFeed, LiveOptions};
+use glidepath_link::mission::LandingRule;
+use glidepath_link::telemetry::{Activation, TelemetryConfig};
+use glidepath_monitor::{Config, DecisionMode, Monitor, ReferenceLibrary, TelemetryMode};
+
+/// How the monitor is activated.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum ActivateArg {
+    /// When the autopilot's current mission item is in the landing sequence.
+    Mission,
+    /// On every frame with fresh telemetry (X-Plane without a mission).
+    Always,
+    /// Within --activate-within-m of runway.json's landing point.
+    Distance,
+}
+
+/// Which mission items are the landing.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum LandingRuleArg {
+    /// Items after DO_LAND_START up to NAV_LAND (a lone NAV_LAND counts by itself).
+    AfterLandStart,
+    /// Only NAV_LAND items.
+    LandItem,
+}
+
+/// Silent-link behaviour.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum OnSilentArg {
+    /// Report STANDBY.
+    Standby,
+    /// Report ABORT when the link dies during the landing sequence.
+    Abort,
+}
 
 /// Arguments of `glidepath live`.
-#[derive(clap::Args)]
-pub struct Args {}
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// A scenario directory giving camera.json, refs/, runway.json and the frames.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// camera.json (without --scenario).
+    #[arg(long)]
+    pub camera: Option<PathBuf>,
+    /// refs/ directory (without --scenario).
+    #[arg(long)]
+    pub refs: Option<PathBuf>,
+    /// runway.json (optional).
+    #[arg(long)]
+    pub runway: Option<PathBuf>,
+    /// A directory of frames (PNG/JPEG, sorted by name), played at --fps.
+    #[arg(long)]
+    pub frames: Option<PathBuf>,
+    /// An MP4 played at its own timestamps.
+    #[arg(long)]
+    pub video: Option<PathBuf>,
+    /// A network stream (rtsp://…): not supported yet; the command says so.
+    #[arg(long)]
+    pub stream: Option<String>,
+    /// Frame rate of --frames.
+    #[arg(long, default_value_t = 10.0)]
+    pub fps: f64,
+    /// Process every frame as fast as possible, dropping none (for recorded inputs).
+    #[arg(long)]
+    pub replay: bool,
+    /// MAVLink connection: udpin:0.0.0.0:14550, udpout:host:port, tcpout:host:5760, serial:/dev/ttyUSB0:57600.
+    #[arg(long)]
+    pub mavlink: Option<String>,
+    /// Listen for X-Plane DATA output on this address (e.g. 0.0.0.0:49003).
+    #[arg(long)]
+    pub xplane: Option<String>,
+    /// A recorded MAVLink log as the telemetry.
+    #[arg(long)]
+    pub tlog: Option<PathBuf>,
+    /// Video time 0 is this many seconds after the first tlog record.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub tlog_offset: f64,
+    /// Send MAV_CMD_DO_GO_AROUND on ABORT (otherwise only STATUSTEXT).
+    #[arg(long)]
+    pub allow_go_around: bool,
+    /// Go-around altitude (param1), metres; 0 = the autopilot's default.
+    #[arg(long, default_value_t = 0.0)]
+    pub go_around_alt: f32,
+    /// Seconds between go-around resends until COMMAND_ACK.
+    #[arg(long, default_value_t = 0.5)]
+    pub retry_interval: f64,
+    /// Go-around commands sent at most.
+    #[arg(long, default_value_t = 6)]
+    pub max_attempts: u32,
+    /// Telemetry older than this is stale (no LAND), seconds.
+    #[arg(long, default_value_t = 1.0)]
+    pub stale_after: f64,
+    /// Nothing from the aircraft for this long: link silent, seconds.
+    #[arg(long, default_value_t = 3.0)]
+    pub silent_after: f64,
+    /// What to report when the link goes silent.
+    #[arg(long, value_enum, default_value = "standby")]
+    pub on_silent: OnSilentArg,
+    /// How the monitor is activated.
+    #[arg(long, value_enum, default_value = "mission")]
+    pub activate: ActivateArg,
+    /// Radius for --activate distance, metres.
+    #[arg(long, default_value_t = 1500.0)]
+    pub activate_within_m: f64,
+    /// Which mission items are the landing.
+    #[arg(long, value_enum, default_value = "after-land-start")]
+    pub landing_rule: LandingRuleArg,
+    /// Only listen to this autopilot system id.
+    #[arg(long)]
+    pub target_system: Option<u8>,
+    /// Our MAVLink system id.
+    #[arg(long, default_value_t = 1)]
+    pub sysid: u8,
+    /// Our MAVLink component id (191 = onboard computer).
+    #[arg(long, default_value_t = 191)]
+    pub compid: u8,
+    /// Wait up to this long for the autopilot, mission and fresh telemetry before the first frame, seconds.
+    #[arg(long, default_value_t = 10.0)]
+    pub wait_for_link: f64,
+    /// Keep the link up after the last frame this long at most, to finish a go-around handshake.
+    #[arg(long, default_value_t = 5.0)]
+    pub linger: f64,
+    /// No frame for this long → STANDBY with a message, seconds.
+    #[arg(long, default_value_t = 2.0)]
+    pub frame_timeout: f64,
+    /// glidepath.toml with monitor settings.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// SIFT worker threads (overrides the config).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Write the run summary as JSON here.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+}
 
 /// Runs the subcommand.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`glidepath live` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(url) = &args.stream {
+        bail!(
+            "--stream {url}: network streams (RTSP, RTP/H.264) are not supported yet; \
+             record to MP4 and use --video, or write frames to a directory and use --frames"
+        );
+    }
+    // Camera, references, runway and frames.
+    let (camera, refs_dir, runway, scenario_frames) = match &args.scenario {
+        Some(dir) => {
+            let s = Scenario::open(dir).with_context(|| format!("scenario {}", dir.display()))?;
+            (s.camera, s.dir.join("refs"), s.runway, Some(s.frames))
+        }
+        None => {
+            let (Some(cam), Some(refs)) = (&args.camera, &args.refs) else {
+                bail!("give --scenario DIR, or --camera and --refs");
+            };
+            let runway = args.runway.as_deref().map(read_runway).transpose()?;
+            (read_camera(cam)?, refs.clone(), runway, None)
+        }
+    };
+    let frames = match (&args.frames, &args.video, scenario_frames) {
+        (Some(d), None, _) => FrameFeed::Images {
+            paths: list_images(d)?,
+            fps: args.fps,
+        },
+        (None, Some(v), _) => FrameFeed::Video(v.clone()),
+        (None, None, Some(FrameSource::Images(p))) => FrameFeed::Images {
+            paths: p,
+            fps: args.fps,
+        },
+        (None, None, Some(FrameSource::Video(v))) => FrameFeed::Video(v),
+        (Some(_), Some(_), _) => bail!("give --frames or --video, not both"),
+        (None, None, None) => bail!("no frames: give --frames DIR, --video FILE or --scenario DIR"),
+    };
+    if !(args.fps > 0.0 && args.fps <= 1000.0) {
+        bail!("--fps {} out of range (0, 1000]", args.fps);
+    }
+    let sources = [
+        args.mavlink.is_some(),
+        args.xplane.is_some(),
+        args.tlog.is_some(),
+    ];
+    if args.tlog.is_some() && (args.mavlink.is_some() || args.xplane.is_some()) {
+        bail!("--tlog replays recorded telemetry; do not combine it with --mavlink or --xplane");
+    }
+    let activation = match args.activate {
+        ActivateArg::Mission => {
+            if args.xplane.is_some() && args.mavlink.is_none() {
+                bail!("X-Plane sends no mission: use --activate always or --activate distance (or add --mavlink)");
+            }
+            Activation::Mission
+        }
+        ActivateArg::Always => Activation::Always,
+        ActivateArg::Distance => {
+            let Some(r) = &runway else {
+                bail!("--activate distance needs runway.json (--runway or a scenario with one)");
+            };
+            Activation::Distance {
+                lat_deg: r.landing_point.lat,
+                lon_deg: r.landing_point.lon,
+                within_m: args.activate_within_m,
+            }
+        }
+    };
+
+    // The monitor.
+    let mut cfg = match &args.config {
+        Some(p) => Config::from_toml_file(p)?,
+        None => Config::default(),
+    };
+    if let Some(n) = args.threads {
+        if n == 0 {
+            bail!("--threads must be at least 1");
+        }
+        cfg.threads = n;
+    }
+    if sources.iter().any(|&s| s) {
+        // Live links: STANDBY until telemetry says the landing is on.
+        cfg.telemetry.mode = TelemetryMode::Required;
+        cfg.telemetry.timeout_s = args.stale_after;
+    }
+    let references = read_references(&refs_dir)?;
+    let library = ReferenceLibrary::load_with_cache(
+        &refs_dir,
+        &references,
+        &cfg.sift.reference_params(cfg.threads),
+        cfg.sift.cache,
+    )?;
+    for p in &library.problems {
+        eprintln!("warning: {p}");
+    }
+    let expected_size = Some((camera.width, camera.height));
+    let evidence_counter = match cfg.decision.mode {
+        DecisionMode::Paper => -1,
+        DecisionMode::Default => cfg.decision.abort_below,
+    };
+    let mut monitor = Monitor::new(cfg, library, camera, runway)?;
+
+    let opts = LiveOptions {
+        mavlink: args.mavlink.clone(),
+        xplane: args.xplane.clone(),
+        tlog: args.tlog.clone().map(|p| (p, args.tlog_offset)),
+        frames,
+        pace: if args.replay {
+            Pace::Replay
+        } else {
+            Pace::RealTime
+        },
+        telemetry: TelemetryConfig {
+            stale_after_s: args.stale_after,
+            silent_after_s: args.silent_after,
+            landing_rule: match args.landing_rule {
+                LandingRuleArg::AfterLandStart => LandingRule::AfterLandStart,
+                LandingRuleArg::LandItem => LandingRule::LandItemOnly,
+            },
+            activation,
+            target_system: args.target_system,
+            request_mission: args.mavlink.is_some(),
+        },
+        output: DecisionOutConfig {
+            allow_go_around: args.allow_go_around,
+            retry_interval_s: args.retry_interval,
+            max_attempts: args.max_attempts.max(1),
+            values_interval_s: 0.2,
+            go_around_alt_m: args.go_around_alt,
+        },
+        fail_safe: match args.on_silent {
+            OnSilentArg::Standby => FailSafe::Standby,
+            OnSilentArg::Abort => FailSafe::Abort,
+        },
+        system_id: args.sysid,
+        component_id: args.compid,
+        wait_for_link_s: args.wait_for_link,
+        linger_s: args.linger,
+        frame_timeout_s: args.frame_timeout,
+        expected_size,
+        evidence_counter,
+    };
+    let start = std::time::Instant::now();
+    let log: Arc<dyn Fn(&str) + Send + Sync> = Arc::new(move |s: &str| {
+        eprintln!("[{:8.3}] {s}", start.elapsed().as_secs_f64());
+    });
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    let summary = run_live(&mut monitor, &opts, &mut out, log)?;
+    eprintln!(
+        "live: {} frames processed, {} dropped (keep-latest), {} decode failures; decisions STANDBY {} LAND {} ABORT {}; final {}",
+        summary.frames_processed,
+        summary.frames_dropped,
+        summary.decode_failures,
+        summary.decisions[0],
+        summary.decisions[1],
+        summary.decisions[2],
+        summary.final_decision
+    );
+    eprintln!(
+        "live: latency frame→decision mean {:.1} ms, p95 {:.1} ms, max {:.1} ms; monitor {:.1} ms/frame; go-arounds {} ({}); STATUSTEXT sent {}",
+        summary.latency_ms_mean,
+        summary.latency_ms_p95,
+        summary.latency_ms_max,
+        summary.monitor_ms_mean,
+        summary.go_arounds,
+        summary.go_around.as_deref().unwrap_or("none"),
+        summary.statustexts_sent
+    );
+    eprintln!(
+        "live: telemetry used {}, out of order {}, invalid {}, other systems {}, undecodable {}",
+        summary.telemetry_accepted,
+        summary.telemetry_out_of_order,
+        summary.telemetry_invalid,
+        summary.telemetry_other_system,
+        summary.bad_packets
+    );
+    if let Some(p) = &args.summary_json {
+        std::fs::write(p, serde_json::to_string_pretty(&summary)?)
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
 }

@@ -377,6 +377,32 @@ mod tests {
     }
 
     #[test]
+    fn xplane_listener_delivers_packets_and_reports_bad_ones() {
+        let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let port = probe.local_addr().unwrap().port();
+        drop(probe);
+        let (tx, rx) = std::sync::mpsc::channel();
+        spawn_xplane_listener(&format!("127.0.0.1:{port}"), Clock::start(), tx).unwrap();
+        let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
+        peer.send_to(b"DATA*garbage", ("127.0.0.1", port)).unwrap();
+        let good = crate::xplane::build_data_packet(&[(
+            20,
+            [51.0, -1.0, 1000.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        )]);
+        peer.send_to(&good, ("127.0.0.1", port)).unwrap();
+        let a = rx.recv_timeout(Duration::from_secs(5)).unwrap();
+        assert!(
+            matches!(a, Incoming::Bad { ref what, .. } if what.contains("multiple of 36")),
+            "{a:?}"
+        );
+        let b = rx.recv_timeout(Duration::from_secs(5)).unwrap();
+        assert!(
+            matches!(b, Incoming::XPlane { data, .. } if data.lat_deg == Some(51.0)),
+            "{b:?}"
+        );
+    }
+
+    #[test]
     fn bad_connection_strings_are_clear_errors() {
         let e = MavLink::open("carrier-pigeon:coop", 1, 191).unwrap_err();
         assert!(e.to_string().contains("carrier-pigeon"), "{e}");

@@ -57,8 +57,11 @@ pub struct Report {
     pub confidence: f64,
     /// Distance to the landing point, metres, or -1.
     pub distance_m: f64,
-    /// Why, when the link (not the monitor) set the decision.
+    /// Why, when the link (not the monitor) set the decision or holds the go-around.
     pub reason: Option<String>,
+    /// Whether an ABORT is backed by evidence (see [`DecisionLink::on_report`]);
+    /// the go-around command is only sent for an armed ABORT.
+    pub armed: bool,
 }
 
 /// Where the go-around command stands.
@@ -100,6 +103,7 @@ pub struct DecisionLink {
     last_values_t: Option<f64>,
     go_around: Option<GoAroundStatus>,
     go_arounds_started: u32,
+    abort_commanded: bool,
     start_t: f64,
     events: Vec<String>,
 }
@@ -154,6 +158,7 @@ impl DecisionLink {
             last_values_t: None,
             go_around: None,
             go_arounds_started: 0,
+            abort_commanded: false,
             start_t,
             events: Vec::new(),
         }
@@ -192,10 +197,15 @@ impl DecisionLink {
     }
 
     /// Reports the decision after a frame at `t`; returns the messages to send.
+    ///
+    /// A STATUSTEXT goes out when the decision or its reason changes. The
+    /// go-around command goes out once per ABORT episode, on the first ABORT
+    /// report that is `armed` (an episode ends with any other decision), and
+    /// only when allowed.
     pub fn on_report(&mut self, r: &Report, t: f64) -> Vec<MavMessage> {
         let mut out = Vec::new();
         let changed = self.last != Some(r.decision);
-        if changed || (r.reason.is_some() && r.reason != self.last_reason) {
+        if changed || r.reason != self.last_reason {
             let severity = match r.decision {
                 Decision::Abort => MavSeverity::MAV_SEVERITY_CRITICAL,
                 Decision::Land => MavSeverity::MAV_SEVERITY_NOTICE,
@@ -234,7 +244,17 @@ impl DecisionLink {
             out.push(named_value("gp_dec", decision_code(r.decision), ms));
             self.last_values_t = Some(t);
         }
-        if changed && r.decision == Decision::Abort {
+        if r.decision != Decision::Abort {
+            self.abort_commanded = false;
+        }
+        if r.decision == Decision::Abort && !r.armed && changed {
+            self.events.push(format!(
+                "frame {}: ABORT without evidence yet; go-around held",
+                r.frame
+            ));
+        }
+        if r.decision == Decision::Abort && r.armed && !self.abort_commanded {
+            self.abort_commanded = true;
             if !self.cfg.allow_go_around {
                 self.events.push(format!(
                     "frame {}: ABORT; go-around command not sent (--allow-go-around not given)",
@@ -345,7 +365,25 @@ mod tests {
             confidence: 0.5,
             distance_m: 800.0,
             reason: None,
+            armed: true,
         }
+    }
+
+    #[test]
+    fn an_abort_without_evidence_holds_the_go_around_until_armed() {
+        let mut d = allowed();
+        let mut r = rep(0, Decision::Abort, 0);
+        r.armed = false;
+        r.reason = Some("not confirmed, go-around held".into());
+        let out = d.on_report(&r, 0.0);
+        assert!(go_arounds(&out).is_empty());
+        assert_eq!(texts(&out), vec!["GP ABORT: not confirmed, go-around held"]);
+        assert!(d.tick(5.0).is_empty());
+        // Evidence arrives while still ABORT: the command goes out once, with a text.
+        let out = d.on_report(&rep(1, Decision::Abort, -3), 6.0);
+        assert_eq!(go_arounds(&out), vec![0]);
+        assert_eq!(texts(&out), vec!["GP ABORT c=-3 conf=0.50 d=800m"]);
+        assert!(go_arounds(&d.on_report(&rep(2, Decision::Abort, -4), 6.1)).is_empty());
     }
 
     fn texts(msgs: &[MavMessage]) -> Vec<String> {

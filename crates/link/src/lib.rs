@@ -14,12 +14,14 @@
 //!   STATUSTEXT on every change, NAMED_VALUE_FLOAT values, and the go-around
 //!   command (only when allowed), resent until acknowledged.
 //! - [`conn`]: MAVLink connections (UDP, TCP, serial) through the `mavlink` crate.
+//! - [`live`]: the live loop around the monitor, with the fail-safe rules.
 //! - [`frames`]: frame sources for live runs (image directory, video file at
 //!   its real rate) behind a keep-latest slot that counts dropped frames.
 
 pub mod conn;
 pub mod decision_out;
 pub mod frames;
+pub mod live;
 pub mod mission;
 pub mod telemetry;
 pub mod tlog;
