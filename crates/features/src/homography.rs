@@ -24,6 +24,9 @@ type M3 = [[f64; 3]; 3];
 /// scoring is linear in the correspondences).
 const MIN_ITERS: usize = 200;
 
+/// Local optimisations per estimate at most.
+const MAX_LO_RUNS: usize = 25;
+
 /// A small deterministic generator (SplitMix64).
 #[derive(Debug, Clone)]
 struct Rng(u64);
@@ -463,7 +466,8 @@ fn local_opt(
     // Iterative least squares from the model itself.
     let iterate = |h0: M3, best: &mut Option<Best>, inl: &mut Vec<usize>| {
         let mut h = h0;
-        for m in [3.0f64, 2.0, 1.5, 1.0] {
+        // Plain refits at the threshold first, then the widening-and-shrinking schedule.
+        for m in [1.0f64, 1.0, 1.0, 3.0, 2.0, 1.5, 1.0] {
             inliers_of(&h, src, dst, t2 * m * m, inl);
             match dlt(src, dst, inl) {
                 Some(hn) => {
@@ -535,6 +539,8 @@ pub fn find_homography(
     let conf = params.confidence.clamp(0.0, 1.0 - 1e-12);
     let mut rng = Rng(params.seed ^ 0x005E_ED0F_6C1D_E9A7);
     let mut best: Option<Best> = None;
+    let mut best_raw = f64::INFINITY;
+    let mut lo_runs = 0usize;
     let mut sample = Vec::with_capacity(4);
     let mut max_iters = params.max_iters.max(1);
     let mut it = 0;
@@ -550,28 +556,38 @@ pub fn find_homography(
             continue;
         };
         let (cost, inl) = score(&h, src, dst, t2);
-        if best.as_ref().is_none_or(|b| cost < b.cost) {
+        // Local optimisation runs whenever a minimal model beats the best minimal model so
+        // far (not only the best optimised one): a good basin often starts from a raw
+        // model that scores worse than an optimised loose one.
+        // (Capped, so that hard inputs stay fast.)
+        let promising = cost < best_raw || best.as_ref().is_some_and(|b| cost < b.cost * 1.1);
+        let beats = best.as_ref().is_none_or(|b| cost < b.cost);
+        if promising || beats {
+            best_raw = best_raw.min(cost);
             let mut cand = Best {
                 h,
                 cost,
                 inliers: inl,
             };
-            if inl >= 8 {
+            if promising && inl >= 8 && lo_runs < MAX_LO_RUNS {
+                lo_runs += 1;
                 if let Some(lo) = local_opt(src, dst, t2, &cand, &mut rng) {
                     cand = lo;
                 }
             }
-            let w = cand.inliers as f64 / n as f64;
-            let denom = (1.0 - w.powi(4)).ln();
-            if denom < 0.0 {
-                let need = ((1.0 - conf).ln() / denom).ceil();
-                if need.is_finite() && need >= 0.0 {
-                    max_iters = max_iters.min((need as usize).max(MIN_ITERS));
+            if best.as_ref().is_none_or(|b| cand.cost < b.cost) {
+                let w = cand.inliers as f64 / n as f64;
+                let denom = (1.0 - w.powi(4)).ln();
+                if denom < 0.0 {
+                    let need = ((1.0 - conf).ln() / denom).ceil();
+                    if need.is_finite() && need >= 0.0 {
+                        max_iters = max_iters.min((need as usize).max(MIN_ITERS));
+                    }
+                } else {
+                    max_iters = max_iters.min(it.max(MIN_ITERS));
                 }
-            } else {
-                max_iters = max_iters.min(it.max(MIN_ITERS));
+                best = Some(cand);
             }
-            best = Some(cand);
         }
     }
     let Some(best) = best else {

@@ -326,32 +326,3 @@ impl Sift {
         }
     }
 }
-
-#[cfg(test)]
-mod debug_tests {
-    use super::*;
-
-    /// Dumps pyramid levels as raw f32 for comparison with OpenCV (run by hand).
-    #[test]
-    #[ignore]
-    fn dump_pyramid() {
-        let img = image::open("../../../shared/data/graf/graf1.png")
-            .unwrap()
-            .to_luma8();
-        let mut pyr = Pyramid::default();
-        pyr.build(
-            img.as_raw(),
-            img.width() as usize,
-            img.height() as usize,
-            1.6,
-            3,
-            true,
-            false,
-        );
-        for (o, i) in [(0, 0), (0, 1), (0, 5), (1, 0), (1, 2)] {
-            let g = pyr.g(o, i);
-            let bytes: Vec<u8> = g.data.iter().flat_map(|v| v.to_le_bytes()).collect();
-            std::fs::write(format!("/tmp/pyr_{o}_{i}_{}x{}.f32", g.w, g.h), bytes).unwrap();
-        }
-    }
-}
