@@ -53,8 +53,20 @@ pub(crate) fn compute(
         let mid = img.row(r as usize);
         let dn = img.row((r + 1) as usize);
         let fi = i as f32;
-        let j0 = (-radius).max(1 - px);
-        let j1 = radius.min(cols - 2 - px);
+        let mut j0 = (-radius).max(1 - px);
+        let mut j1 = radius.min(cols - 2 - px);
+        // Columns where the rotated grid coordinates can be inside (-1, D), widened by one
+        // so that the exact test below decides at the edges.
+        for (a, b) in [(sin_t, fi * cos_t + half), (cos_t, -fi * sin_t + half)] {
+            if a.abs() > 1e-9 {
+                let (l, h) = ((-1.0 - b) / a, (D as f32 - b) / a);
+                let (l, h) = if l < h { (l, h) } else { (h, l) };
+                if l.is_finite() && h.is_finite() && l.abs() < 1e6 && h.abs() < 1e6 {
+                    j0 = j0.max(l as i64 - 1);
+                    j1 = j1.min(h as i64 + 1);
+                }
+            }
+        }
         for j in j0..=j1 {
             let fj = j as f32;
             let c_rot = fj * cos_t - fi * sin_t;
