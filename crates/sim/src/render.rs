@@ -545,15 +545,23 @@ fn motion_blur(view: &View, open: &View, buf: &mut [Rgb], w: usize, h: usize) {
     if maxf < 0.7 {
         return;
     }
+    // the flow is smooth: evaluate it on a 4-pixel grid, use the nearest node
+    const S: usize = 4;
+    let gw = w / S + 1;
+    let gh = h / S + 1;
+    let grid: Vec<[f64; 2]> = (0..gw * gh)
+        .into_par_iter()
+        .map(|k| flow(((k % gw) * S) as f64, ((k / gw) * S) as f64))
+        .collect();
     let src = buf.to_vec();
     buf.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
         for (i, out) in row.iter_mut().enumerate() {
-            let f = flow(i as f64, j as f64);
+            let f = grid[((j + S / 2) / S).min(gh - 1) * gw + ((i + S / 2) / S).min(gw - 1)];
             let len = f[0].hypot(f[1]);
             if len < 0.7 {
                 continue;
             }
-            let n = (len.ceil() as usize).clamp(2, 16);
+            let n = (len.ceil() as usize).clamp(2, 10);
             let mut acc = [0.0f32; 3];
             for k in 0..n {
                 let o = k as f64 / (n - 1) as f64 - 0.5;
