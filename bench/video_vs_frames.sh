@@ -15,7 +15,7 @@ if [ -n "${1:-}" ]; then
   sc=$1
 else
   sc=$out/sim_png
-  [ -d "$sc/frames" ] || "$G" sim --out "$sc" --frames 80 --fps 5 --size 1280x720 --png --seed 3 --quiet
+  [ -d "$sc/frames" ] || "$G" sim "$sc" --frames 80 --fps 5 --size 1280x720 --png --seed 3 --quiet
 fi
 fps=$(python3 - "$sc" <<'PY'
 import csv, sys, os
