@@ -239,25 +239,56 @@ fn blur_row<const FMA: bool>(
     }
 }
 
+/// Blurs rows `y0..` of `src` into `out`; with `dog`, also writes `out − src` there
+/// (the difference of Gaussians while the row is in cache).
 #[inline(always)]
-fn blur_rows_impl<const FMA: bool>(src: &Plane, y0: usize, k: &[f32], out: &mut [f32]) {
+fn blur_rows_impl<const FMA: bool>(
+    src: &Plane,
+    y0: usize,
+    k: &[f32],
+    out: &mut [f32],
+    dog: Option<&mut [f32]>,
+) {
     let w = src.w;
     let r = k.len() - 1;
     let mut tmp = vec![0f32; w + 2 * r];
     let mut offs = Vec::with_capacity(r);
-    for (j, row) in out.chunks_exact_mut(w).enumerate() {
-        blur_row::<FMA>(src, y0 + j, k, &mut tmp, &mut offs, row);
+    match dog {
+        Some(dog) => {
+            for (j, (row, drow)) in out
+                .chunks_exact_mut(w)
+                .zip(dog.chunks_exact_mut(w))
+                .enumerate()
+            {
+                blur_row::<FMA>(src, y0 + j, k, &mut tmp, &mut offs, row);
+                let s = src.row(y0 + j);
+                for ((d, &a), &b) in drow.iter_mut().zip(row.iter()).zip(s) {
+                    *d = a - b;
+                }
+            }
+        }
+        None => {
+            for (j, row) in out.chunks_exact_mut(w).enumerate() {
+                blur_row::<FMA>(src, y0 + j, k, &mut tmp, &mut offs, row);
+            }
+        }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn blur_rows_avx2(src: &Plane, y0: usize, k: &[f32], out: &mut [f32]) {
-    blur_rows_impl::<true>(src, y0, k, out)
+unsafe fn blur_rows_avx2(
+    src: &Plane,
+    y0: usize,
+    k: &[f32],
+    out: &mut [f32],
+    dog: Option<&mut [f32]>,
+) {
+    blur_rows_impl::<true>(src, y0, k, out, dog)
 }
 
-fn blur_rows_generic(src: &Plane, y0: usize, k: &[f32], out: &mut [f32]) {
-    blur_rows_impl::<false>(src, y0, k, out)
+fn blur_rows_generic(src: &Plane, y0: usize, k: &[f32], out: &mut [f32], dog: Option<&mut [f32]>) {
+    blur_rows_impl::<false>(src, y0, k, out, dog)
 }
 
 /// Whether the AVX2 + FMA kernels can run here.
@@ -273,32 +304,55 @@ pub(crate) fn has_avx2_fma() -> bool {
     }
 }
 
-fn blur_rows(src: &Plane, y0: usize, k: &[f32], out: &mut [f32]) {
+fn blur_rows(src: &Plane, y0: usize, k: &[f32], out: &mut [f32], dog: Option<&mut [f32]>) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2_fma() {
         // SAFETY: the CPU supports AVX2 and FMA (checked at run time just above).
-        unsafe { blur_rows_avx2(src, y0, k, out) };
+        unsafe { blur_rows_avx2(src, y0, k, out, dog) };
         return;
     }
-    blur_rows_generic(src, y0, k, out)
+    blur_rows_generic(src, y0, k, out, dog)
 }
 
 /// Separable Gaussian blur of `src` into `dst` with the half kernel `k` (reflect-101 borders).
 /// With `parallel`, rows are split over the current rayon pool.
 pub(crate) fn blur(src: &Plane, dst: &mut Plane, k: &[f32], parallel: bool) {
+    blur_dog(src, dst, None, k, parallel)
+}
+
+/// [`blur`], also writing `dst − src` into `dog` if given.
+pub(crate) fn blur_dog(
+    src: &Plane,
+    dst: &mut Plane,
+    mut dog: Option<&mut Plane>,
+    k: &[f32],
+    parallel: bool,
+) {
     dst.reshape(src.w, src.h);
+    if let Some(d) = dog.as_deref_mut() {
+        d.reshape(src.w, src.h);
+    }
     if src.w == 0 || src.h == 0 {
         return;
     }
     let w = src.w;
     if parallel && src.h >= 64 {
         let rows_per = 16;
-        dst.data
-            .par_chunks_mut(w * rows_per)
-            .enumerate()
-            .for_each(|(c, out)| blur_rows(src, c * rows_per, k, out));
+        match dog {
+            Some(d) => dst
+                .data
+                .par_chunks_mut(w * rows_per)
+                .zip(d.data.par_chunks_mut(w * rows_per))
+                .enumerate()
+                .for_each(|(c, (out, dd))| blur_rows(src, c * rows_per, k, out, Some(dd))),
+            None => dst
+                .data
+                .par_chunks_mut(w * rows_per)
+                .enumerate()
+                .for_each(|(c, out)| blur_rows(src, c * rows_per, k, out, None)),
+        }
     } else {
-        blur_rows(src, 0, k, &mut dst.data);
+        blur_rows(src, 0, k, &mut dst.data, dog.map(|d| &mut d.data[..]));
     }
 }
 
@@ -431,27 +485,16 @@ impl Pyramid {
                 if i == 0 {
                     downsample2(&before[(o - 1) * levels + layers], &mut rest[0]);
                 } else {
-                    blur(&before[idx - 1], &mut rest[0], &self.kernels[i], parallel);
+                    let dog = &mut self.dog[o * (levels - 1) + i - 1];
+                    blur_dog(
+                        &before[idx - 1],
+                        &mut rest[0],
+                        Some(dog),
+                        &self.kernels[i],
+                        parallel,
+                    );
                 }
             }
-        }
-        // DoG.
-        let gauss = &self.gauss;
-        let dogs = &mut self.dog;
-        let job = |(j, d): (usize, &mut Plane)| {
-            let o = j / (levels - 1);
-            let i = j % (levels - 1);
-            let a = &gauss[o * levels + i];
-            let b = &gauss[o * levels + i + 1];
-            d.reshape(a.w, a.h);
-            for ((v, &p), &q) in d.data.iter_mut().zip(&a.data).zip(&b.data) {
-                *v = q - p;
-            }
-        };
-        if parallel {
-            dogs.par_iter_mut().enumerate().for_each(job);
-        } else {
-            dogs.iter_mut().enumerate().for_each(job);
         }
     }
 }
