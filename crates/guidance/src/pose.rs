@@ -411,14 +411,16 @@ pub fn estimate_pose(
         norm[i] = [x, y];
     }
     let h = homography(&model.corners, &norm)?;
-    let init = pose_from_homography(&h, &model.corners)?;
+    // the homography start fails when noise puts a near corner behind the
+    // camera; the edge-width start may still succeed
+    let init = pose_from_homography(&h, &model.corners);
     let pts = model.corners_3d();
     // planar PnP has two local minima (the plane's tilt mirrored about the
     // line of sight); refine from both and keep the better fit
     let mut best: Option<(f64, CameraPose)> = None;
     let starts = [
-        Some(init),
-        mirrored_tilt(&init, &pts),
+        init.as_ref().ok().copied(),
+        init.as_ref().ok().and_then(|p| mirrored_tilt(p, &pts)),
         edge_width_start(&norm, model),
     ];
     for start in starts.into_iter().flatten() {
@@ -435,9 +437,10 @@ pub fn estimate_pose(
             }
         }
     }
-    let pose = match best {
-        Some((_, p)) => p,
-        None => refine(init, &lens, &pts, corners)?,
+    let pose = match (best, init) {
+        (Some((_, p)), _) => p,
+        (None, Err(e)) => return Err(e),
+        (None, Ok(p)) => refine(p, &lens, &pts, corners)?,
     };
     if !(pose.centre[2] > 0.0) {
         return Err(GuidanceError::Degenerate(format!(

@@ -307,3 +307,72 @@ proptest! {
         let _ = estimate_pose(&corners, &camera(Some([-0.1, 0.0, 0.0, 0.0, 0.0])), &model, &GuidanceConfig::default());
     }
 }
+
+#[test]
+fn telemetry_prediction_matches_projection() {
+    use glidepath_guidance::predict_corners_from_telemetry;
+    use glidepath_io::{GeoPoint, Runway, TelemetryRow};
+    let lp = GeoPoint {
+        lat: 44.6,
+        lon: -0.32,
+        alt_m: 335.0,
+    };
+    let heading = 35.6;
+    let frame = glidepath_geo::RunwayFrame::new(lp.lat, lp.lon, lp.alt_m, heading);
+    let (tl, tn, ta) = frame.from_runway([-300.0, 0.0, 0.0]);
+    let (el, en, ea) = frame.from_runway([1900.0, 0.0, 0.0]);
+    let runway = Runway {
+        name: "T".into(),
+        threshold: GeoPoint {
+            lat: tl,
+            lon: tn,
+            alt_m: ta,
+        },
+        end: GeoPoint {
+            lat: el,
+            lon: en,
+            alt_m: ea,
+        },
+        landing_point: lp,
+        width_m: 45.0,
+        length_m: 2200.0,
+        heading_deg: heading,
+    };
+    let model = RunwayModel::from_runway(&runway).unwrap();
+    assert!((model.threshold_to_landing_m - 300.0).abs() < 1e-3);
+    let mount = 5.0;
+    let p = pose(&model, 600.0, -12.0, 3.2, 4.0, -3.0, 1.0, mount);
+    let (lat, lon, alt) = frame.from_runway([p.centre[0], p.centre[1], p.centre[2]]);
+    let tel = TelemetryRow {
+        frame: 0,
+        time_s: 0.0,
+        lat_deg: lat,
+        lon_deg: lon,
+        alt_m: alt,
+        roll_deg: -3.0,
+        pitch_deg: -3.2 + 1.0 + mount,
+        heading_deg: heading + 4.0,
+        ground_speed_mps: 30.0,
+        track_deg: heading,
+        landing_active: true,
+    };
+    let cam = camera(None);
+    let pred = predict_corners_from_telemetry(&tel, &runway, &cam, mount).unwrap();
+    let want = project_runway(&p, &cam, &model).unwrap();
+    for i in 0..4 {
+        assert!(
+            (pred[i][0] - want[i][0]).abs() < 0.05 && (pred[i][1] - want[i][1]).abs() < 0.05,
+            "{pred:?} vs {want:?}"
+        );
+    }
+    // and the estimator recovers the telemetry position from the prediction
+    let cfg = GuidanceConfig {
+        mount_pitch_deg: mount,
+        ..GuidanceConfig::default()
+    };
+    let g = glidepath_guidance::estimate_guidance(&pred, &cam, &runway, &cfg).unwrap();
+    assert!((g.lateral_m + 12.0).abs() < 0.05 && (g.heading_rel_deg - 4.0).abs() < 0.01);
+    let mut bad = tel;
+    bad.alt_m = f64::NAN;
+    assert!(predict_corners_from_telemetry(&bad, &runway, &cam, mount).is_err());
+}
