@@ -1,10 +1,560 @@
-//! `glidepath run`.
+//! `glidepath run`: the monitor over a recorded or simulated scenario.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use glidepath_io::{
+    read_camera, read_references, read_runway, read_telemetry, Camera, Decision, FrameSource,
+    ResultWriter, Runway, Scenario, TelemetryRow,
+};
+use glidepath_monitor::{
+    Config, DecisionMode, FrameInput, FrameRecord, Monitor, ReferenceLibrary, TelemetrySample,
+    TrackerChoice,
+};
+use glidepath_video::annotate::{draw_overlay, Overlay};
+use glidepath_video::{AnnotateSink, VideoReader};
+use image::RgbImage;
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// The decision rule on the command line.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum DecisionArg {
+    /// The seed paper's static-point counter, exactly.
+    Paper,
+    /// Crab-corrected flight-path point, hysteresis, gate, freshness.
+    Default,
+}
+
+/// The tracker on the command line.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum TrackerArg {
+    /// CSR-DCF (the paper's).
+    Csrt,
+    /// Kernelised correlation filter.
+    Kcf,
+    /// MOSSE.
+    Mosse,
+    /// Detect on every frame.
+    None,
+}
 
 /// Arguments of `glidepath run`.
-#[derive(clap::Args)]
-pub struct Args {}
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Scenario directory (FORMATS.md); omit it when giving --video with --camera and --refs.
+    pub scenario: Option<PathBuf>,
+    /// Where to write results.csv.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// glidepath.toml with monitor settings (unknown keys are an error).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Decision rule (overrides the config's decision.mode).
+    #[arg(long, value_enum)]
+    pub decision: Option<DecisionArg>,
+    /// Tracker (overrides the config's track.tracker).
+    #[arg(long, value_enum)]
+    pub tracker: Option<TrackerArg>,
+    /// SIFT worker threads (overrides the config's threads; 1 = one core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// An MP4 flight instead of a scenario directory.
+    #[arg(long)]
+    pub video: Option<PathBuf>,
+    /// telemetry.csv for --video (aligned to frames by time).
+    #[arg(long)]
+    pub telemetry: Option<PathBuf>,
+    /// camera.json for --video.
+    #[arg(long)]
+    pub camera: Option<PathBuf>,
+    /// refs/ directory for --video.
+    #[arg(long)]
+    pub refs: Option<PathBuf>,
+    /// runway.json for --video (optional).
+    #[arg(long)]
+    pub runway: Option<PathBuf>,
+    /// Write annotated frames: a path ending in .mp4 gives a video, anything else a PNG directory.
+    #[arg(long)]
+    pub annotate: Option<PathBuf>,
+    /// Frame rate assumed for image frames without telemetry times.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Also write the summary as JSON here (for bench scripts).
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+}
+
+/// What a run did, for the summary and for `glidepath demo`.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    /// Frames processed (including failed ones).
+    pub frames: u64,
+    /// Frames with the monitor active.
+    pub active_frames: u64,
+    /// Frames where SIFT detection ran.
+    pub detect_runs: u64,
+    /// Accepted detections.
+    pub detections: u64,
+    /// Frames reporting a runway.
+    pub frames_with_runway: u64,
+    /// Frames that failed to decode.
+    pub decode_failures: u64,
+    /// The decision after the last frame.
+    pub final_decision: String,
+    /// Mean monitor time per frame, ms.
+    pub ms_mean: f64,
+    /// 95th percentile monitor time per frame, ms.
+    pub ms_p95: f64,
+    /// Frames per second of the monitor alone (1000 / ms_mean).
+    pub monitor_fps: f64,
+    /// Frames per second over the whole loop (decode + monitor + writing).
+    pub wall_fps: f64,
+    /// Reference SIFT time at start, ms.
+    pub library_ms: f64,
+    /// Where results went.
+    pub results: PathBuf,
+    /// Where annotated output went, if any.
+    pub annotated: Option<PathBuf>,
+}
+
+impl RunSummary {
+    /// The summary as JSON.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "frames": self.frames,
+            "active_frames": self.active_frames,
+            "detect_runs": self.detect_runs,
+            "detections": self.detections,
+            "frames_with_runway": self.frames_with_runway,
+            "decode_failures": self.decode_failures,
+            "final_decision": self.final_decision,
+            "ms_mean": self.ms_mean,
+            "ms_p95": self.ms_p95,
+            "monitor_fps": self.monitor_fps,
+            "wall_fps": self.wall_fps,
+            "library_ms": self.library_ms,
+            "results": self.results,
+            "annotated": self.annotated,
+        })
+    }
+}
+
+/// The telemetry row of frame `index` (rows are usually exactly one per frame, in order).
+fn row_of_frame(t: &[TelemetryRow], index: u64) -> Option<&TelemetryRow> {
+    match t.get(index as usize) {
+        Some(r) if r.frame == index => Some(r),
+        _ => t.iter().find(|r| r.frame == index),
+    }
+}
+
+/// One frame from any source.
+struct FrameItem {
+    index: u64,
+    time_s: f64,
+    image: Result<RgbImage, String>,
+}
 
 /// Runs the subcommand.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`glidepath run` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let summary = execute(&args)?;
+    print_summary(&summary);
+    if let Some(p) = &args.summary_json {
+        std::fs::write(p, serde_json::to_string_pretty(&summary.to_json())?)
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// Prints the end-of-run summary.
+pub fn print_summary(s: &RunSummary) {
+    println!(
+        "frames {} (active {}), detection ran on {}, accepted {}, runway reported on {}, decode failures {}",
+        s.frames, s.active_frames, s.detect_runs, s.detections, s.frames_with_runway, s.decode_failures
+    );
+    println!(
+        "final decision {}; ms/frame mean {:.2}, p95 {:.2}; monitor {:.1} fps, overall {:.1} fps; references {:.0} ms",
+        s.final_decision, s.ms_mean, s.ms_p95, s.monitor_fps, s.wall_fps, s.library_ms
+    );
+    println!("results: {}", s.results.display());
+    if let Some(a) = &s.annotated {
+        println!("annotated: {}", a.display());
+    }
+}
+
+/// Builds the monitor configuration from `--config` and the overrides.
+pub fn load_config(args: &Args) -> anyhow::Result<Config> {
+    let mut cfg = match &args.config {
+        Some(p) => Config::from_toml_file(p)?,
+        None => Config::default(),
+    };
+    if let Some(d) = args.decision {
+        cfg.decision.mode = match d {
+            DecisionArg::Paper => DecisionMode::Paper,
+            DecisionArg::Default => DecisionMode::Default,
+        };
+    }
+    if let Some(t) = args.tracker {
+        cfg.track.tracker = match t {
+            TrackerArg::Csrt => TrackerChoice::Csrt,
+            TrackerArg::Kcf => TrackerChoice::Kcf,
+            TrackerArg::Mosse => TrackerChoice::Mosse,
+            TrackerArg::None => TrackerChoice::None,
+        };
+    }
+    if let Some(n) = args.threads {
+        if n == 0 {
+            bail!("--threads must be at least 1");
+        }
+        cfg.threads = n;
+    }
+    cfg.validate()
+        .map_err(|m| anyhow::anyhow!("configuration: {m}"))?;
+    Ok(cfg)
+}
+
+/// The sample at or just before `t` (telemetry sorted by time), if any.
+fn sample_at(tel: &[TelemetryRow], t: f64) -> Option<&TelemetryRow> {
+    // Allow half a millisecond for timestamps rounded differently by the two recorders.
+    let i = tel.partition_point(|r| r.time_s <= t + 5e-4);
+    if i == 0 {
+        None
+    } else {
+        Some(&tel[i - 1])
+    }
+}
+
+/// Runs the monitor over the scenario or video in `args`; writes results (and annotation).
+pub fn execute(args: &Args) -> anyhow::Result<RunSummary> {
+    let cfg = load_config(args)?;
+
+    // Inputs.
+    let (camera, runway, refs_dir, references, telemetry, frames_src): (
+        Camera,
+        Option<Runway>,
+        PathBuf,
+        glidepath_io::References,
+        Option<Vec<TelemetryRow>>,
+        FrameSource,
+    ) = match (&args.scenario, &args.video) {
+        (Some(dir), None) => {
+            let sc = Scenario::open(dir)
+                .with_context(|| format!("opening scenario {}", dir.display()))?;
+            let refs_dir = sc.refs_dir();
+            (
+                sc.camera,
+                sc.runway,
+                refs_dir,
+                sc.references,
+                sc.telemetry,
+                sc.frames,
+            )
+        }
+        (None, Some(video)) => {
+            let camera_path = args
+                .camera
+                .as_ref()
+                .context("--video needs --camera camera.json")?;
+            let refs_dir = args.refs.clone().context("--video needs --refs DIR")?;
+            let camera = read_camera(camera_path)?;
+            let references = read_references(&refs_dir)?;
+            let runway = args.runway.as_deref().map(read_runway).transpose()?;
+            let telemetry = args.telemetry.as_deref().map(read_telemetry).transpose()?;
+            (
+                camera,
+                runway,
+                refs_dir,
+                references,
+                telemetry,
+                FrameSource::Video(video.clone()),
+            )
+        }
+        (Some(_), Some(_)) => bail!("give either a scenario directory or --video, not both"),
+        (None, None) => bail!("give a scenario directory, or --video with --camera and --refs"),
+    };
+
+    // The reference library, SIFT computed once.
+    let t_lib = Instant::now();
+    let library = ReferenceLibrary::load_with_cache(
+        &refs_dir,
+        &references,
+        &cfg.sift.reference_params(cfg.threads),
+        cfg.sift.cache,
+    )?;
+    let library_ms = t_lib.elapsed().as_secs_f64() * 1e3;
+    for p in &library.problems {
+        eprintln!("warning: {p}");
+    }
+    let mut monitor = Monitor::new(cfg, library, camera.clone(), runway)?;
+
+    // Telemetry sorted by time, for alignment.
+    let mut tel_sorted = telemetry.clone();
+    if let Some(t) = tel_sorted.as_mut() {
+        t.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+    }
+
+    // Frames.
+    let fps = if args.fps > 0.0 { args.fps } else { 30.0 };
+    let (total, frames): (Option<u64>, Box<dyn Iterator<Item = FrameItem>>) = match frames_src {
+        FrameSource::Images(paths) => {
+            let n = paths.len() as u64;
+            let cam = camera.clone();
+            let camera_path = refs_dir
+                .parent()
+                .map(|p| p.join("camera.json"))
+                .unwrap_or_default();
+            let tel = telemetry.clone();
+            let it = paths.into_iter().enumerate().map(move |(i, p)| {
+                let index = i as u64;
+                let time_s = tel
+                    .as_ref()
+                    .and_then(|t| row_of_frame(t, index))
+                    .map(|r| r.time_s)
+                    .unwrap_or(index as f64 / fps);
+                let image = glidepath_io::load_image_checked(&p, &cam, &camera_path)
+                    .map_err(|e| e.to_string());
+                FrameItem {
+                    index,
+                    time_s,
+                    image,
+                }
+            });
+            (Some(n), Box::new(it))
+        }
+        FrameSource::Video(path) => {
+            let reader =
+                VideoReader::open(&path).with_context(|| format!("opening {}", path.display()))?;
+            if (reader.width(), reader.height()) != (camera.width, camera.height) {
+                bail!(
+                    "{}: video is {}x{} but camera.json says {}x{}",
+                    path.display(),
+                    reader.width(),
+                    reader.height(),
+                    camera.width,
+                    camera.height
+                );
+            }
+            let n = reader.frame_count() as u64;
+            let mut next_index = 0u64;
+            let mut failed = false;
+            let it = reader.map_while(move |r| {
+                if failed {
+                    return None;
+                }
+                match r {
+                    Ok(f) => {
+                        next_index = f.index + 1;
+                        Some(FrameItem {
+                            index: f.index,
+                            time_s: f.time_s,
+                            image: Ok(f.image),
+                        })
+                    }
+                    Err(e) => {
+                        // The reader stops after an error; report it as one failed frame.
+                        failed = true;
+                        Some(FrameItem {
+                            index: next_index,
+                            time_s: next_index as f64 / fps,
+                            image: Err(e.to_string()),
+                        })
+                    }
+                }
+            });
+            (Some(n), Box::new(it))
+        }
+    };
+
+    let mut annotate = match &args.annotate {
+        Some(p) => Some(
+            AnnotateSink::create(p, camera.width, camera.height, fps)
+                .with_context(|| format!("creating {}", p.display()))?,
+        ),
+        None => None,
+    };
+
+    let mut writer = ResultWriter::create(&args.out)?;
+    let pb = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        let pb = ProgressBar::new(total.unwrap_or(0));
+        pb.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} frames {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        pb
+    };
+
+    let t_loop = Instant::now();
+    let mut ms = Vec::new();
+    let mut frames_with_runway = 0u64;
+    let mut last_decision = Decision::Standby;
+    let mut n = 0u64;
+    for item in frames {
+        let sample = match &tel_sorted {
+            Some(t) => {
+                // Image scenarios: telemetry row of this frame; video: by time.
+                let by_frame = match &args.video {
+                    None => telemetry
+                        .as_ref()
+                        .and_then(|all| row_of_frame(all, item.index)),
+                    Some(_) => None,
+                };
+                by_frame
+                    .or_else(|| sample_at(t, item.time_s))
+                    .map(TelemetrySample::from)
+            }
+            None => None,
+        };
+        let (image, err) = match item.image {
+            Ok(im) => (Some(im), None),
+            Err(e) => (None, Some(e)),
+        };
+        if let Some(e) = &err {
+            pb.suspend(|| eprintln!("warning: frame {}: {e}; skipped", item.index));
+        }
+        let rec = monitor.step(FrameInput {
+            index: item.index,
+            time_s: item.time_s,
+            image: image.as_ref(),
+            telemetry: sample,
+        });
+        writer.write(&rec.to_result_row())?;
+        ms.push(rec.ms);
+        if rec.detected {
+            frames_with_runway += 1;
+        }
+        if let (Some(sink), Some(mut im)) = (annotate.as_mut(), image) {
+            draw_overlay(&mut im, &overlay_for(&rec));
+            sink.write(rec.frame, &im, rec.time_s)?;
+        }
+        if rec.decision != last_decision {
+            pb.set_message(format!("{:?}", rec.decision).to_uppercase());
+        }
+        last_decision = rec.decision;
+        n += 1;
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let wall = t_loop.elapsed().as_secs_f64();
+    let annotated = match annotate {
+        Some(s) => Some(s.finish()?),
+        None => None,
+    };
+    if n == 0 {
+        bail!("no frames");
+    }
+    let stats = monitor.stats().clone();
+    let (mean, p95) = mean_p95(&ms);
+    Ok(RunSummary {
+        frames: n,
+        active_frames: stats.active_frames,
+        detect_runs: stats.detect_runs,
+        detections: stats.detections,
+        frames_with_runway,
+        decode_failures: stats.decode_failures,
+        final_decision: decision_name(last_decision).to_string(),
+        ms_mean: mean,
+        ms_p95: p95,
+        monitor_fps: if mean > 0.0 { 1e3 / mean } else { 0.0 },
+        wall_fps: n as f64 / wall.max(1e-9),
+        library_ms,
+        results: args.out.clone(),
+        annotated,
+    })
+}
+
+/// Mean and 95th percentile (nearest rank).
+pub fn mean_p95(v: &[f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (0.0, 0.0);
+    }
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let k = ((0.95 * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1;
+    (mean, s[k])
+}
+
+/// `LAND`, `ABORT` or `STANDBY`.
+pub fn decision_name(d: Decision) -> &'static str {
+    match d {
+        Decision::Land => "LAND",
+        Decision::Abort => "ABORT",
+        Decision::Standby => "STANDBY",
+    }
+}
+
+/// The overlay of a frame record.
+pub fn overlay_for(rec: &FrameRecord) -> Overlay {
+    let mut text = Vec::new();
+    if let (Some(r), Some(i)) = (rec.reference, rec.inliers) {
+        text.push(format!("REF {r} INLIERS {i}"));
+    }
+    if rec.gate_passed {
+        text.push("GATE PASSED: DECISION FROZEN".into());
+    }
+    if let Some(n) = &rec.note {
+        text.push(n.clone());
+    }
+    Overlay {
+        corners: rec.corners,
+        bbox: rec.bbox,
+        static_point: Some(rec.static_point),
+        flight_path_point: rec.flight_path_point,
+        source: rec.source,
+        counter: rec.counter,
+        decision: rec.decision,
+        distance_m: (rec.distance_m >= 0.0).then_some(rec.distance_m),
+        text,
+    }
+}
+
+/// Whether a path looks like a scenario directory.
+pub fn is_scenario_dir(p: &Path) -> bool {
+    p.join("camera.json").is_file() && p.join("refs").is_dir()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(t: f64) -> TelemetryRow {
+        TelemetryRow {
+            frame: 0,
+            time_s: t,
+            lat_deg: 0.0,
+            lon_deg: 0.0,
+            alt_m: 0.0,
+            roll_deg: 0.0,
+            pitch_deg: 0.0,
+            heading_deg: 0.0,
+            ground_speed_mps: 0.0,
+            track_deg: 0.0,
+            landing_active: true,
+        }
+    }
+
+    #[test]
+    fn alignment_takes_the_sample_at_or_before() {
+        let t = vec![row(0.0), row(0.1), row(0.2)];
+        assert!(sample_at(&t, -0.01).is_none());
+        assert_eq!(sample_at(&t, 0.0).unwrap().time_s, 0.0);
+        assert_eq!(sample_at(&t, 0.15).unwrap().time_s, 0.1);
+        assert_eq!(sample_at(&t, 0.1999).unwrap().time_s, 0.2);
+        assert_eq!(sample_at(&t, 9.0).unwrap().time_s, 0.2);
+    }
+
+    #[test]
+    fn percentile() {
+        let v: Vec<f64> = (1..=100).map(|x| x as f64).collect();
+        let (m, p) = mean_p95(&v);
+        assert_eq!(m, 50.5);
+        assert_eq!(p, 95.0);
+    }
 }

@@ -159,7 +159,10 @@ fn fly(
 #[test]
 fn centred_approach_is_detected_tracked_and_lands() {
     let recs = fly(Config::default(), 24, 0.0, |_| None);
-    for (r, t) in recs.iter().filter(|_| std::env::var_os("GLIDEPATH_TEST_VERBOSE").is_some()) {
+    for (r, t) in recs
+        .iter()
+        .filter(|_| std::env::var_os("GLIDEPATH_TEST_VERBOSE").is_some())
+    {
         eprintln!(
             "{} {:?} {:?} truth {:?} inl {:?} {:?} {:.1}ms",
             r.frame, r.source, r.bbox, t, r.inliers, r.note, r.ms
