@@ -1,6 +1,6 @@
 //! `glidepath run`: the monitor over a recorded or simulated scenario.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
@@ -513,11 +513,6 @@ pub fn overlay_for(rec: &FrameRecord) -> Overlay {
         distance_m: (rec.distance_m >= 0.0).then_some(rec.distance_m),
         text,
     }
-}
-
-/// Whether a path looks like a scenario directory.
-pub fn is_scenario_dir(p: &Path) -> bool {
-    p.join("camera.json").is_file() && p.join("refs").is_dir()
 }
 
 #[cfg(test)]
