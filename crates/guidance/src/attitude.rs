@@ -1,6 +1,6 @@
 //! Aircraft attitude, the camera mount, and the runway predicted from telemetry.
 
-use crate::{project_runway, CameraPose, GuidanceError, RunwayModel};
+use crate::{project_points, project_runway, CameraPose, GuidanceError, Lens, RunwayModel};
 use glidepath_geo::RunwayFrame;
 use glidepath_io::{Camera, Runway, TelemetryRow};
 use nalgebra::{Matrix3, Vector3};
@@ -59,7 +59,51 @@ fn wrap180(a: f64) -> f64 {
     }
 }
 
-/// The camera pose implied by a telemetry row.
+/// The aircraft's position and attitude, as the autopilot reports it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AircraftState {
+    /// Latitude, degrees (WGS84).
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Altitude above mean sea level, metres.
+    pub alt_m: f64,
+    /// Roll, degrees, right wing down positive.
+    pub roll_deg: f64,
+    /// Pitch, degrees, nose up positive.
+    pub pitch_deg: f64,
+    /// True heading, degrees clockwise from north.
+    pub heading_deg: f64,
+}
+
+impl From<&TelemetryRow> for AircraftState {
+    fn from(t: &TelemetryRow) -> Self {
+        AircraftState {
+            lat_deg: t.lat_deg,
+            lon_deg: t.lon_deg,
+            alt_m: t.alt_m,
+            roll_deg: t.roll_deg,
+            pitch_deg: t.pitch_deg,
+            heading_deg: t.heading_deg,
+        }
+    }
+}
+
+/// The camera pose implied by a telemetry row (see [`aircraft_camera_pose`]).
+pub fn telemetry_pose(
+    tel: &TelemetryRow,
+    runway: &Runway,
+    mount_pitch_deg: f64,
+) -> Result<CameraPose, GuidanceError> {
+    aircraft_camera_pose(&AircraftState::from(tel), runway, mount_pitch_deg).map_err(|e| match e {
+        GuidanceError::NotFinite { what } => GuidanceError::NotFinite {
+            what: format!("frame {}: {what}", tel.frame),
+        },
+        other => other,
+    })
+}
+
+/// The camera pose implied by the aircraft's state.
 ///
 /// Assumptions: the camera sits at the telemetry position (no lever arm),
 /// is fixed to the airframe looking along the nose and pitched down by
@@ -67,8 +111,8 @@ fn wrap180(a: f64) -> f64 {
 /// local vertical (the difference from the aircraft's own vertical is below
 /// 0.02° within 2 km); heading is true and the runway heading is the
 /// landing direction.
-pub fn telemetry_pose(
-    tel: &TelemetryRow,
+pub fn aircraft_camera_pose(
+    tel: &AircraftState,
     runway: &Runway,
     mount_pitch_deg: f64,
 ) -> Result<CameraPose, GuidanceError> {
@@ -83,7 +127,7 @@ pub fn telemetry_pose(
     ];
     if vals.iter().any(|v| !v.is_finite()) {
         return Err(GuidanceError::NotFinite {
-            what: format!("telemetry of frame {} or mount pitch", tel.frame),
+            what: "aircraft position, attitude or mount pitch".into(),
         });
     }
     let lp = runway.landing_point;
@@ -109,8 +153,30 @@ pub fn telemetry_pose(
     ))
 }
 
+/// Where each runway corner (near-left, far-left, far-right, near-right)
+/// should appear given the aircraft's state (see [`aircraft_camera_pose`] for
+/// the assumptions); `None` for a corner behind the camera. Pixels may lie
+/// outside the image.
+pub fn predict_corners(
+    state: &AircraftState,
+    runway: &Runway,
+    camera: &Camera,
+    mount_pitch_deg: f64,
+) -> Result<[Option<[f64; 2]>; 4], GuidanceError> {
+    let pose = aircraft_camera_pose(state, runway, mount_pitch_deg)?;
+    let model = RunwayModel::from_runway(runway)?;
+    let lens = Lens::new(camera)?;
+    let mut out = [None; 4];
+    for (o, p) in out.iter_mut().zip(model.corners_3d().iter()) {
+        *o = project_points(&pose, &lens, std::slice::from_ref(p))
+            .ok()
+            .and_then(|v| v.first().copied());
+    }
+    Ok(out)
+}
+
 /// Where the runway corners (near-left, far-left, far-right, near-right)
-/// should appear in the image given the telemetry (see [`telemetry_pose`]
+/// should appear in the image given the telemetry (see [`aircraft_camera_pose`]
 /// for the assumptions); an error if a corner is behind the camera.
 pub fn predict_corners_from_telemetry(
     tel: &TelemetryRow,

@@ -27,8 +27,8 @@ mod lens;
 mod pose;
 
 pub use attitude::{
-    body_to_runway, camera_to_body, euler_of_body_to_runway, predict_corners_from_telemetry,
-    telemetry_pose, Attitude,
+    aircraft_camera_pose, body_to_runway, camera_to_body, euler_of_body_to_runway, predict_corners,
+    predict_corners_from_telemetry, telemetry_pose, AircraftState, Attitude,
 };
 pub use lens::Lens;
 pub use pose::{estimate_pose, project_points, project_runway, PoseEstimate};

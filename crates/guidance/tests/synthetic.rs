@@ -372,6 +372,15 @@ fn telemetry_prediction_matches_projection() {
     };
     let g = glidepath_guidance::estimate_guidance(&pred, &cam, &runway, &cfg).unwrap();
     assert!((g.lateral_m + 12.0).abs() < 0.05 && (g.heading_rel_deg - 4.0).abs() < 0.01);
+    let each = glidepath_guidance::predict_corners(&(&tel).into(), &runway, &cam, mount).unwrap();
+    assert_eq!(each.map(|c| c.unwrap()), pred);
+    // from just past the threshold the near corners are behind the camera
+    let mut late = tel;
+    let (la, lo, al) = frame.from_runway([-250.0, 0.0, 13.0]);
+    (late.lat_deg, late.lon_deg, late.alt_m) = (la, lo, al);
+    let each = glidepath_guidance::predict_corners(&(&late).into(), &runway, &cam, mount).unwrap();
+    assert!(each[0].is_none() && each[3].is_none() && each[1].is_some() && each[2].is_some());
+    assert!(predict_corners_from_telemetry(&late, &runway, &cam, mount).is_err());
     let mut bad = tel;
     bad.alt_m = f64::NAN;
     assert!(predict_corners_from_telemetry(&bad, &runway, &cam, mount).is_err());
