@@ -41,9 +41,10 @@ pub(crate) fn compute(
     sin_t /= hist_width;
     let (rows, cols) = (img.h as i64, img.w as i64);
     let half = D as f32 / 2.0 - 0.5;
-    sc.clear();
     // Pass 1: the samples inside the rotated grid (and the image), their gradients,
-    // window arguments and grid coordinates.
+    // window arguments and grid coordinates. Written by index with branch-free
+    // compaction (a sample outside the grid is overwritten by the next one).
+    let mut n = 0usize;
     for i in -radius..=radius {
         let r = py + i;
         if r <= 0 || r >= rows - 1 {
@@ -67,36 +68,237 @@ pub(crate) fn compute(
                 }
             }
         }
-        for j in j0..=j1 {
-            let fj = j as f32;
+        if j1 < j0 {
+            continue;
+        }
+        prefetch_row(img, r + 3, px + j0 - 1, px + j1 + 1);
+        sc.ensure_len(n + (j1 - j0 + 1) as usize);
+        let (c0, c1) = ((px + j0) as usize, (px + j1) as usize);
+        let (up, mid, dn) = (&up[c0..=c1], &mid[c0 - 1..=c1 + 1], &dn[c0..=c1]);
+        let len = c1 - c0 + 1;
+        let end = n + len;
+        let (sdx, sdy) = (&mut sc.dx[..end], &mut sc.dy[..end]);
+        let (swarg, sa, sb) = (&mut sc.warg[..end], &mut sc.a[..end], &mut sc.b[..end]);
+        for t in 0..len {
+            let fj = (j0 + t as i64) as f32;
             let c_rot = fj * cos_t - fi * sin_t;
             let r_rot = fj * sin_t + fi * cos_t;
             let rbin = r_rot + half;
             let cbin = c_rot + half;
-            if !(rbin > -1.0 && rbin < D as f32 && cbin > -1.0 && cbin < D as f32) {
-                continue;
-            }
-            let cu = (px + j) as usize;
-            sc.dx.push(mid[cu + 1] - mid[cu - 1]);
-            sc.dy.push(up[cu] - dn[cu]);
-            sc.warg.push((c_rot * c_rot + r_rot * r_rot) * exp_scale);
-            sc.a.push(rbin);
-            sc.b.push(cbin);
+            let inside = rbin > -1.0 && rbin < D as f32 && cbin > -1.0 && cbin < D as f32;
+            // n ≤ end - len + t < end, so these writes are in bounds.
+            let k = n.min(end - 1);
+            sdx[k] = mid[t + 2] - mid[t];
+            sdy[k] = up[t] - dn[t];
+            swarg[k] = (c_rot * c_rot + r_rot * r_rot) * exp_scale;
+            sa[k] = rbin;
+            sb[k] = cbin;
+            n += usize::from(inside);
         }
     }
     // Pass 2 (vectorised): orientations and weighted magnitudes.
-    sc.finish();
-    // Pass 3: tri-linear accumulation.
+    sc.finish_n(n);
+    // Pass 3a (vectorised): histogram cells and interpolation fractions.
+    let n = n.min(sc.ori.len()).min(sc.wmag.len());
+    if sc.idx.len() < n {
+        sc.idx.resize(n, 0);
+    }
+    bins(
+        ori,
+        bins_per_deg,
+        &mut sc.a[..n],
+        &mut sc.b[..n],
+        &mut sc.ori[..n],
+        &mut sc.wmag[..n],
+        &mut sc.idx[..n],
+    );
+    // Pass 3b: tri-linear accumulation.
     let mut hist = [0f32; HIST_LEN];
-    for k in 0..sc.dx.len() {
-        let obin = (sc.ori[k] - ori) * bins_per_deg;
-        accumulate(&mut hist, sc.a[k], sc.b[k], obin, sc.wmag[k]);
+    for k in 0..n {
+        spread(
+            &mut hist,
+            sc.idx[k] as usize,
+            sc.a[k],
+            sc.b[k],
+            sc.ori[k],
+            sc.wmag[k],
+        );
     }
     finish(&hist, out);
 }
 
-/// Tri-linear accumulation of one sample into the padded histogram.
+/// Hints the CPU to fetch columns `c0..=c1` of row `r` of `img` (if inside) into cache.
 #[inline(always)]
+fn prefetch_row(img: &Plane, r: i64, c0: i64, c1: i64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if r < 0 || r >= img.h as i64 || img.w == 0 {
+            return;
+        }
+        let row = img.row(r as usize);
+        let last = row.len() - 1;
+        let (c0, c1) = (
+            c0.clamp(0, last as i64) as usize,
+            c1.clamp(0, last as i64) as usize,
+        );
+        let mut c = c0;
+        while c <= c1 {
+            // SAFETY: `_mm_prefetch` is a hint that never faults; SSE is part of the
+            // x86_64 baseline, and the address is inside `row`.
+            unsafe {
+                std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                    row.as_ptr().add(c).cast::<i8>(),
+                );
+            }
+            c += 16;
+        }
+        // The last cache line of the range.
+        // SAFETY: as above.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                row.as_ptr().add(c1).cast::<i8>(),
+            );
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (img, r, c0, c1);
+    }
+}
+
+#[inline(always)]
+fn bins_impl(
+    ori: f32,
+    bins_per_deg: f32,
+    a: &mut [f32],
+    b: &mut [f32],
+    o: &mut [f32],
+    m: &mut [f32],
+    idx: &mut [u32],
+) {
+    // Exact floor for |v| < 2²² in float arithmetic (round to nearest even, then step
+    // down where that rounded up), so that the loop vectorises.
+    #[inline(always)]
+    fn floor(v: f32) -> f32 {
+        const MAGIC: f32 = 12_582_912.0; // 1.5 · 2^23
+        let t = (v + MAGIC) - MAGIC;
+        if t > v {
+            t - 1.0
+        } else {
+            t
+        }
+    }
+    let n = a
+        .len()
+        .min(b.len())
+        .min(o.len())
+        .min(m.len())
+        .min(idx.len());
+    let (a, b, o, m, idx) = (
+        &mut a[..n],
+        &mut b[..n],
+        &mut o[..n],
+        &mut m[..n],
+        &mut idx[..n],
+    );
+    let (df, nbf) = (D as f32, NB as f32);
+    for k in 0..n {
+        let rbin = a[k];
+        let cbin = b[k];
+        let obin = (o[k] - ori) * bins_per_deg;
+        let r0 = floor(rbin);
+        let c0 = floor(cbin);
+        let o0f = floor(obin);
+        a[k] = rbin - r0;
+        b[k] = cbin - c0;
+        o[k] = obin - o0f;
+        let mut o0 = o0f;
+        o0 = if o0 < 0.0 { o0 + nbf } else { o0 };
+        o0 = if o0 >= nbf { o0 - nbf } else { o0 };
+        // Non-short-circuit tests (vectorise); NaN fails them all.
+        let ok = (r0 >= -1.0) & (r0 < df) & (c0 >= -1.0) & (c0 < df) & (o0 >= 0.0) & (o0 < nbf);
+        // Small integers, exact in f32.
+        let i = ((r0 + 1.0) * (df + 2.0) + c0 + 1.0) * (nbf + 2.0) + o0;
+        // A sample outside the grid adds zero at cell 0 (never happens for samples
+        // that passed the grid test; kept so that nothing can index out of bounds).
+        let i = if ok { i } else { 0.0 };
+        // SAFETY: `i` is a finite integer in 0..HIST_LEN (checked just above).
+        idx[k] = unsafe { i.to_int_unchecked::<u32>() };
+        m[k] = if ok { m[k] } else { 0.0 };
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn bins_avx2(
+    ori: f32,
+    bins_per_deg: f32,
+    a: &mut [f32],
+    b: &mut [f32],
+    o: &mut [f32],
+    m: &mut [f32],
+    idx: &mut [u32],
+) {
+    bins_impl(ori, bins_per_deg, a, b, o, m, idx)
+}
+
+/// For each sample, replaces the grid coordinates `a`, `b` and the orientation `o`
+/// (degrees) by their fractional parts in histogram bins, writes the cell index of the
+/// lower corner into `idx`, and zeroes `m` where the cell is outside the grid.
+fn bins(
+    ori: f32,
+    bins_per_deg: f32,
+    a: &mut [f32],
+    b: &mut [f32],
+    o: &mut [f32],
+    m: &mut [f32],
+    idx: &mut [u32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if super::scalespace::has_avx2_fma() {
+        // SAFETY: AVX2 and FMA are available (checked at run time).
+        unsafe { bins_avx2(ori, bins_per_deg, a, b, o, m, idx) };
+        return;
+    }
+    bins_impl(ori, bins_per_deg, a, b, o, m, idx)
+}
+
+/// Adds one sample with fractions `rb`, `cb`, `ob` and weight `mag` to the eight
+/// histogram entries around cell `idx`.
+#[inline(always)]
+fn spread(hist: &mut [f32; HIST_LEN], idx: usize, rb: f32, cb: f32, ob: f32, mag: f32) {
+    let row = (D + 2) * (NB + 2);
+    let col = NB + 2;
+    if idx + row + col + 1 >= HIST_LEN {
+        return;
+    }
+    let v_r1 = mag * rb;
+    let v_r0 = mag - v_r1;
+    let v_rc11 = v_r1 * cb;
+    let v_rc10 = v_r1 - v_rc11;
+    let v_rc01 = v_r0 * cb;
+    let v_rc00 = v_r0 - v_rc01;
+    let v_rco111 = v_rc11 * ob;
+    let v_rco110 = v_rc11 - v_rco111;
+    let v_rco101 = v_rc10 * ob;
+    let v_rco100 = v_rc10 - v_rco101;
+    let v_rco011 = v_rc01 * ob;
+    let v_rco010 = v_rc01 - v_rco011;
+    let v_rco001 = v_rc00 * ob;
+    let v_rco000 = v_rc00 - v_rco001;
+    hist[idx] += v_rco000;
+    hist[idx + 1] += v_rco001;
+    hist[idx + col] += v_rco010;
+    hist[idx + col + 1] += v_rco011;
+    hist[idx + row] += v_rco100;
+    hist[idx + row + 1] += v_rco101;
+    hist[idx + row + col] += v_rco110;
+    hist[idx + row + col + 1] += v_rco111;
+}
+
+/// Tri-linear accumulation of one sample into the padded histogram (the scalar
+/// reference of [`bins`] + [`spread`]).
+#[cfg(test)]
 fn accumulate(hist: &mut [f32; HIST_LEN], rbin: f32, cbin: f32, obin: f32, mag: f32) {
     // Exact floor without a libm call (truncate, then step down for negative fractions).
     #[inline(always)]
@@ -237,6 +439,41 @@ mod tests {
         }
         assert!(h.iter().all(|v| v.is_finite()));
         assert!((h.iter().sum::<f32>() - 3.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn vectorised_binning_equals_scalar_accumulation() {
+        let mut a = Vec::new();
+        let mut b = Vec::new();
+        let mut o = Vec::new();
+        let mut m = Vec::new();
+        let edge = f32::from_bits(4.0f32.to_bits() - 1);
+        for k in 0..500 {
+            let t = k as f32;
+            a.push(-0.999 + (t * 0.618_034).fract() * 4.998);
+            b.push(-0.999 + (t * 0.414_213_5).fract() * 4.998);
+            o.push((t * 7.31) % 360.0);
+            m.push(0.5 + (t * 0.1).sin().abs());
+        }
+        a.extend([edge, -0.999_999, edge]);
+        b.extend([edge, edge, -0.999_999]);
+        o.extend([359.999_98, 0.0, 360.0]);
+        m.extend([1.0, 2.0, 3.0]);
+        for ori in [0.0f32, 13.7, 200.0, 359.99] {
+            let bpd = NB as f32 / 360.0;
+            let mut want = [0f32; HIST_LEN];
+            for k in 0..a.len() {
+                accumulate(&mut want, a[k], b[k], (o[k] - ori) * bpd, m[k]);
+            }
+            let (mut a2, mut b2, mut o2, mut m2) = (a.clone(), b.clone(), o.clone(), m.clone());
+            let mut idx = vec![0u32; a.len()];
+            bins(ori, bpd, &mut a2, &mut b2, &mut o2, &mut m2, &mut idx);
+            let mut got = [0f32; HIST_LEN];
+            for k in 0..a.len() {
+                spread(&mut got, idx[k] as usize, a2[k], b2[k], o2[k], m2[k]);
+            }
+            assert_eq!(want, got, "ori {ori}");
+        }
     }
 
     #[test]

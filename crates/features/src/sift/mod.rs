@@ -311,15 +311,33 @@ impl Sift {
             descriptor::compute(pyr.g(c.octave, c.layer), c.ox, c.oy, ori, c.scl, &mut d, sc);
             d
         };
-        let descriptors: Vec<[u8; 128]> = if par {
-            cands
+        // Describe in pyramid order (level, then row) so the level's rows stay in cache;
+        // the output keeps the sorted keypoint order.
+        let mut order: Vec<usize> = (0..cands.len()).collect();
+        order.sort_by(|&i, &j| {
+            let (a, b) = (&cands[i], &cands[j]);
+            (a.octave, a.layer)
+                .cmp(&(b.octave, b.layer))
+                .then(a.oy.total_cmp(&b.oy))
+                .then(a.ox.total_cmp(&b.ox))
+                .then(i.cmp(&j))
+        });
+        let described: Vec<[u8; 128]> = if par {
+            order
                 .par_iter()
-                .map_init(SampleScratch::default, describe)
+                .map_init(SampleScratch::default, |sc, &i| describe(sc, &cands[i]))
                 .collect()
         } else {
             let mut sc = SampleScratch::default();
-            cands.iter().map(|c| describe(&mut sc, c)).collect()
+            order
+                .iter()
+                .map(|&i| describe(&mut sc, &cands[i]))
+                .collect()
         };
+        let mut descriptors = vec![[0u8; 128]; cands.len()];
+        for (&i, d) in order.iter().zip(described) {
+            descriptors[i] = d;
+        }
         Features {
             keypoints: cands.into_iter().map(|c| c.kp).collect(),
             descriptors,

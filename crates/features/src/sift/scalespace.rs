@@ -143,8 +143,67 @@ pub(crate) fn downsample2(src: &Plane, dst: &mut Plane) {
     }
 }
 
-/// Lanes processed together by the blur's inner loops.
-const BLOCK: usize = 16;
+/// Lanes processed together by the blur's wide inner loops: enough independent
+/// accumulators (8 × 8 lanes with AVX2) to hide the multiply-add latency.
+const BLOCK: usize = 64;
+/// Lanes of the narrower loop that handles what is left of a row.
+const BLOCK_TAIL: usize = 16;
+
+#[inline(always)]
+fn mul_add<const FMA: bool>(acc: f32, kk: f32, s: f32) -> f32 {
+    if FMA {
+        kk.mul_add(s, acc)
+    } else {
+        acc + kk * s
+    }
+}
+
+/// Vertical pass of `B` lanes starting at column `x` into `t[x..x + B]`.
+#[inline(always)]
+fn vpass_block<const FMA: bool, const B: usize>(
+    data: &[f32],
+    centre: usize,
+    offs: &[(usize, usize)],
+    k: &[f32],
+    x: usize,
+    t: &mut [f32],
+) {
+    let mut acc = [0f32; B];
+    let c = &data[centre + x..][..B];
+    let k0 = k[0];
+    for l in 0..B {
+        acc[l] = k0 * c[l];
+    }
+    for (&(u, d), &ki) in offs.iter().zip(&k[1..]) {
+        let a = &data[u + x..][..B];
+        let b = &data[d + x..][..B];
+        for l in 0..B {
+            acc[l] = mul_add::<FMA>(acc[l], ki, a[l] + b[l]);
+        }
+    }
+    t[x..x + B].copy_from_slice(&acc);
+}
+
+/// Horizontal pass of `B` lanes starting at output column `x` (`tmp` padded by `r`).
+#[inline(always)]
+fn hpass_block<const FMA: bool, const B: usize>(tmp: &[f32], k: &[f32], x: usize, out: &mut [f32]) {
+    let r = k.len() - 1;
+    let mut acc = [0f32; B];
+    let c = &tmp[x + r..][..B];
+    let k0 = k[0];
+    for l in 0..B {
+        acc[l] = k0 * c[l];
+    }
+    for i in 1..=r {
+        let ki = k[i];
+        let a = &tmp[x + r - i..][..B];
+        let b = &tmp[x + r + i..][..B];
+        for l in 0..B {
+            acc[l] = mul_add::<FMA>(acc[l], ki, a[l] + b[l]);
+        }
+    }
+    out[x..x + B].copy_from_slice(&acc);
+}
 
 /// One output row of the separable blur: vertical pass of `src` rows into `tmp`
 /// (padded by `r` each side), reflect-101 padding, then horizontal pass into `out`.
@@ -168,38 +227,22 @@ fn blur_row<const FMA: bool>(
     let data = &src.data[..];
     let centre = y * w;
     let k0 = k[0];
-    let mul_add = |acc: f32, kk: f32, s: f32| {
-        if FMA {
-            kk.mul_add(s, acc)
-        } else {
-            acc + kk * s
-        }
-    };
     // Vertical pass into tmp[r .. r + w].
     {
         let t = &mut tmp[r..r + w];
         let mut x = 0;
         while x + BLOCK <= w {
-            let mut acc = [0f32; BLOCK];
-            let c = &data[centre + x..][..BLOCK];
-            for l in 0..BLOCK {
-                acc[l] = k0 * c[l];
-            }
-            for (i, &(u, d)) in offs.iter().enumerate() {
-                let ki = k[i + 1];
-                let a = &data[u + x..][..BLOCK];
-                let b = &data[d + x..][..BLOCK];
-                for l in 0..BLOCK {
-                    acc[l] = mul_add(acc[l], ki, a[l] + b[l]);
-                }
-            }
-            t[x..x + BLOCK].copy_from_slice(&acc);
+            vpass_block::<FMA, BLOCK>(data, centre, offs, k, x, t);
             x += BLOCK;
+        }
+        while x + BLOCK_TAIL <= w {
+            vpass_block::<FMA, BLOCK_TAIL>(data, centre, offs, k, x, t);
+            x += BLOCK_TAIL;
         }
         while x < w {
             let mut acc = k0 * data[centre + x];
             for (i, &(u, d)) in offs.iter().enumerate() {
-                acc = mul_add(acc, k[i + 1], data[u + x] + data[d + x]);
+                acc = mul_add::<FMA>(acc, k[i + 1], data[u + x] + data[d + x]);
             }
             t[x] = acc;
             x += 1;
@@ -213,26 +256,17 @@ fn blur_row<const FMA: bool>(
     // Horizontal pass.
     let mut x = 0;
     while x + BLOCK <= w {
-        let mut acc = [0f32; BLOCK];
-        let c = &tmp[x + r..][..BLOCK];
-        for l in 0..BLOCK {
-            acc[l] = k0 * c[l];
-        }
-        for i in 1..=r {
-            let ki = k[i];
-            let a = &tmp[x + r - i..][..BLOCK];
-            let b = &tmp[x + r + i..][..BLOCK];
-            for l in 0..BLOCK {
-                acc[l] = mul_add(acc[l], ki, a[l] + b[l]);
-            }
-        }
-        out[x..x + BLOCK].copy_from_slice(&acc);
+        hpass_block::<FMA, BLOCK>(tmp, k, x, out);
         x += BLOCK;
+    }
+    while x + BLOCK_TAIL <= w {
+        hpass_block::<FMA, BLOCK_TAIL>(tmp, k, x, out);
+        x += BLOCK_TAIL;
     }
     while x < w {
         let mut acc = k0 * tmp[x + r];
         for i in 1..=r {
-            acc = mul_add(acc, k[i], tmp[x + r - i] + tmp[x + r + i]);
+            acc = mul_add::<FMA>(acc, k[i], tmp[x + r - i] + tmp[x + r + i]);
         }
         out[x] = acc;
         x += 1;

@@ -101,6 +101,8 @@ pub(crate) struct SampleScratch {
     pub b: Vec<f32>,
     pub ori: Vec<f32>,
     pub wmag: Vec<f32>,
+    /// Histogram cell per sample (descriptor).
+    pub idx: Vec<u32>,
 }
 
 impl SampleScratch {
@@ -111,6 +113,40 @@ impl SampleScratch {
         self.warg.clear();
         self.a.clear();
         self.b.clear();
+    }
+
+    /// Grows the sample arrays written by index (`dx`, `dy`, `warg`, `a`, `b`) to at
+    /// least `n` entries.
+    pub fn ensure_len(&mut self, n: usize) {
+        for v in [
+            &mut self.dx,
+            &mut self.dy,
+            &mut self.warg,
+            &mut self.a,
+            &mut self.b,
+        ] {
+            if v.len() < n {
+                v.resize(n, 0.0);
+            }
+        }
+    }
+
+    /// Runs [`gradients`] over the first `n` samples (written by index).
+    pub fn finish_n(&mut self, n: usize) {
+        let n = n.min(self.dx.len());
+        if self.ori.len() < n {
+            self.ori.resize(n, 0.0);
+        }
+        if self.wmag.len() < n {
+            self.wmag.resize(n, 0.0);
+        }
+        gradients(
+            &self.dx[..n],
+            &self.dy[..n],
+            &self.warg[..n],
+            &mut self.ori[..n],
+            &mut self.wmag[..n],
+        );
     }
 
     /// Runs [`gradients`] over the collected samples.
