@@ -82,22 +82,41 @@ fn row_mask_impl(prev: &Plane, cur: &Plane, next: &Plane, r: usize, thr: f32, ma
             &p.data[(r + 1) * w..(r + 2) * w],
         ]
     }
+    // Plain compare-and-select max/min (vectorise to one instruction each; DoG values
+    // are finite, and a NaN centre fails the threshold tests anyway).
+    #[inline(always)]
+    fn mx(a: f32, b: f32) -> f32 {
+        if a > b {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn mn(a: f32, b: f32) -> f32 {
+        if a < b {
+            a
+        } else {
+            b
+        }
+    }
     let (pr, cr, nr) = (rows(prev, r, w), rows(cur, r, w), rows(next, r, w));
     let centre = &cr[1][1..1 + n];
     let mask = &mut mask[..n];
+    // v ≥ all 27 values (itself included) ⇔ v ≥ their maximum; likewise for the minimum.
     for (k, m) in mask.iter_mut().enumerate() {
         let v = centre[k];
-        let mut ge = v > thr;
-        let mut le = v < -thr;
+        let mut hi = v;
+        let mut lo = v;
         for rr in [&pr, &cr, &nr] {
             for row in rr.iter() {
-                let a = row[k];
-                let b = row[k + 1];
-                let c = row[k + 2];
-                ge &= (v >= a) & (v >= b) & (v >= c);
-                le &= (v <= a) & (v <= b) & (v <= c);
+                let (a, b, c) = (row[k], row[k + 1], row[k + 2]);
+                hi = mx(hi, mx(a, mx(b, c)));
+                lo = mn(lo, mn(a, mn(b, c)));
             }
         }
+        let ge = (v > thr) & (v >= hi);
+        let le = (v < -thr) & (v <= lo);
         *m = u8::from(ge | le);
     }
 }
