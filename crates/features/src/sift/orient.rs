@@ -21,7 +21,8 @@ pub(crate) fn orientation_hist(
     let expf_scale = -1.0 / (2.0 * sigma * sigma);
     let (w, h) = (img.w as i64, img.h as i64);
     let (px, py) = (x as i64, y as i64);
-    sc.clear();
+    // Samples written by index into the reused arrays (no per-sample capacity checks).
+    let mut n = 0usize;
     for i in -radius..=radius {
         let yy = py + i;
         if yy <= 0 || yy >= h - 1 {
@@ -32,15 +33,26 @@ pub(crate) fn orientation_hist(
         let dn = img.row((yy + 1) as usize);
         let j0 = (-radius).max(1 - px);
         let j1 = radius.min(w - 2 - px);
-        for j in j0..=j1 {
-            let xu = (px + j) as usize;
-            sc.dx.push(mid[xu + 1] - mid[xu - 1]);
-            sc.dy.push(up[xu] - dn[xu]);
-            sc.warg.push(((i * i + j * j) as f32) * expf_scale);
+        if j1 < j0 {
+            continue;
         }
+        let len = (j1 - j0 + 1) as usize;
+        sc.ensure_len(n + len);
+        let (c0, c1) = ((px + j0) as usize, (px + j1) as usize);
+        let (up, mid, dn) = (&up[c0..=c1], &mid[c0 - 1..=c1 + 1], &dn[c0..=c1]);
+        let (sdx, sdy) = (&mut sc.dx[n..n + len], &mut sc.dy[n..n + len]);
+        let swarg = &mut sc.warg[n..n + len];
+        for t in 0..len {
+            let j = j0 + t as i64;
+            sdx[t] = mid[t + 2] - mid[t];
+            sdy[t] = up[t] - dn[t];
+            swarg[t] = ((i * i + j * j) as f32) * expf_scale;
+        }
+        n += len;
     }
-    sc.finish();
-    for k in 0..sc.dx.len() {
+    sc.finish_n(n);
+    let n = n.min(sc.ori.len()).min(sc.wmag.len());
+    for k in 0..n {
         let mut bin = round_even((N as f32 / 360.0) * sc.ori[k]) as i64;
         if bin >= N as i64 {
             bin -= N as i64;

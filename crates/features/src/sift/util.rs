@@ -106,15 +106,6 @@ pub(crate) struct SampleScratch {
 }
 
 impl SampleScratch {
-    /// Empties the sample lists (keeps the allocations).
-    pub fn clear(&mut self) {
-        self.dx.clear();
-        self.dy.clear();
-        self.warg.clear();
-        self.a.clear();
-        self.b.clear();
-    }
-
     /// Grows the sample arrays written by index (`dx`, `dy`, `warg`, `a`, `b`) to at
     /// least `n` entries.
     pub fn ensure_len(&mut self, n: usize) {
@@ -146,20 +137,6 @@ impl SampleScratch {
             &self.warg[..n],
             &mut self.ori[..n],
             &mut self.wmag[..n],
-        );
-    }
-
-    /// Runs [`gradients`] over the collected samples.
-    pub fn finish(&mut self) {
-        let n = self.dx.len();
-        self.ori.resize(n, 0.0);
-        self.wmag.resize(n, 0.0);
-        gradients(
-            &self.dx,
-            &self.dy,
-            &self.warg,
-            &mut self.ori,
-            &mut self.wmag,
         );
     }
 }
