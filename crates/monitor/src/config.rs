@@ -151,6 +151,11 @@ impl Config {
             "must be >= 1",
         )?;
         check(
+            d.max_scale_ratio == 0.0 || d.max_scale_ratio >= 1.0,
+            "detect.max_scale_ratio",
+            "must be 0 (off) or >= 1",
+        )?;
+        check(
             d.position_tolerance >= 0.0,
             "detect.position_tolerance",
             "must be >= 0",
@@ -307,14 +312,19 @@ pub struct DetectConfig {
     /// After a detection, match only the references nearest in distance_m to the
     /// current estimate (this many; the full set is searched again after a miss).
     pub nearest_references: usize,
+    /// Largest ratio between the homography's local area scale at a runway corner
+    /// and its median at the inliers (either way). A homography fitted to a small
+    /// cluster of matches that puts its horizon near the runway magnifies the far
+    /// corners without bound; a real view of a planar runway does not (0 disables).
+    pub max_scale_ratio: f64,
 }
 
 impl Default for DetectConfig {
     fn default() -> Self {
         Self {
             ratio: 0.75,
-            min_matches: 12,
-            min_inliers: 12,
+            min_matches: 8,
+            min_inliers: 8,
             min_inlier_ratio: 0.25,
             ransac_threshold_px: 3.0,
             ransac_iters: 2000,
@@ -325,6 +335,7 @@ impl Default for DetectConfig {
             size_tolerance: 4.0,
             position_tolerance: 0.5,
             nearest_references: 3,
+            max_scale_ratio: 16.0,
         }
     }
 }

@@ -719,6 +719,36 @@ impl Monitor {
         let w_sign = apply_homography(&hm.h, src[first])
             .map(|(_, wv)| wv.signum())
             .ok_or_else(|| Reject::Degenerate.to_string())?;
+        // Local area scale of a projective map is det(H) / w^3: compare w at the
+        // (unclipped) runway corners with its median over the inliers.
+        if dc.max_scale_ratio > 0.0 {
+            let hh = &hm.h;
+            let wf = |p: [f64; 2]| w_sign * (hh[2][0] * p[0] + hh[2][1] * p[1] + hh[2][2]);
+            let mut wi: Vec<f64> = src
+                .iter()
+                .zip(&hm.inliers)
+                .filter(|(_, &b)| b)
+                .map(|(&p, _)| wf(p))
+                .collect();
+            wi.sort_by(f64::total_cmp);
+            let wm = wi.get(wi.len() / 2).copied().unwrap_or(0.0);
+            if wm <= 0.0 {
+                return Err(Reject::Degenerate.to_string());
+            }
+            for &c in r.corners.iter() {
+                let wc = wf(c);
+                if wc <= 0.0 {
+                    // Behind the camera: clipped below, judged by the polygon checks.
+                    continue;
+                }
+                let ratio = (wm / wc).powi(3);
+                if ratio > dc.max_scale_ratio || ratio < 1.0 / dc.max_scale_ratio {
+                    return Err(format!(
+                        "homography scale at a runway corner is {ratio:.1}x that at the inliers"
+                    ));
+                }
+            }
+        }
         let (poly_ref, mapped, all_in_front) =
             map_polygon(&hm.h, &r.corners, w_sign).ok_or_else(|| Reject::Degenerate.to_string())?;
         let bbox = check_polygon_general(
