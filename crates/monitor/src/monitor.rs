@@ -461,7 +461,7 @@ impl Monitor {
             self.stats.detect_runs += 1;
             // Region of interest around the predicted runway while the track is good.
             let roi = match (tracked, self.cfg.detect.roi_margin > 0.0) {
-                (Some((b, _)), true) => Some(grow(b, self.cfg.detect.roi_margin, w, h)),
+                (Some((b, _)), true) => Some(grow(b, self.roi_margin(), w, h)),
                 _ => None,
             };
             let mut result = self.detect(img, roi, sample);
@@ -518,6 +518,34 @@ impl Monitor {
         }
         self.last_box = rec.bbox;
         self.last_corners = rec.corners;
+    }
+
+    /// The margin around the tracked box for the region of interest: at least
+    /// `detect.roi_margin`, and enough that the region holds as much context
+    /// around the runway as the last winning reference image does around its
+    /// runway polygon (the matches come from that context, not only the runway).
+    fn roi_margin(&self) -> f64 {
+        let base = self.cfg.detect.roi_margin;
+        let Some(r) = self.last_ref.and_then(|i| self.lib.references.get(i)) else {
+            return base;
+        };
+        if !r.has_corners {
+            return base;
+        }
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for p in r.corners.iter() {
+            x0 = x0.min(p[0]);
+            y0 = y0.min(p[1]);
+            x1 = x1.max(p[0]);
+            y1 = y1.max(p[1]);
+        }
+        let (pw, ph) = (x1 - x0, y1 - y0);
+        if !(pw > 1.0 && ph > 1.0) {
+            return base;
+        }
+        let ratio = (r.width as f64 / pw).max(r.height as f64 / ph);
+        // Cap so that a tiny polygon in a wide reference does not mean the whole frame.
+        base.max(((ratio - 1.0) / 2.0).min(4.0))
     }
 
     fn report_track(&self, b: BBox, conf: f64, rec: &mut FrameRecord) {
