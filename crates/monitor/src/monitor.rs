@@ -14,7 +14,7 @@ use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, near_edge_px, BBox, Quad, Reject,
 };
 use crate::library::ReferenceLibrary;
-use crate::raster::{downscale_rgb, gray_crop};
+use crate::raster::{downscale_rgb, gray_crop, stretch_contrast};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
 
 /// Counters over a run, for the summary.
@@ -628,7 +628,8 @@ impl Monitor {
             x1 - x0
         };
         let factor = longer.div_ceil(limit).max(1);
-        let gray = gray_crop(img, x0, y0, x1, y1, factor);
+        let mut gray = gray_crop(img, x0, y0, x1, y1, factor);
+        stretch_contrast(&mut gray);
         let sift = if gray.width().max(gray.height()) < self.cfg.sift.upsample_below_px {
             &mut self.sift_up
         } else {
