@@ -194,6 +194,12 @@ pub enum Reject {
         /// Expected width from distance and runway width, pixels.
         expected_px: f64,
     },
+    /// The outline is clipped at the homography's horizon (part of the runway
+    /// behind the camera), but telemetry puts the whole runway well ahead.
+    ClippedFar {
+        /// Smallest distance of a runway corner ahead of the aircraft, metres.
+        ahead_m: f64,
+    },
     /// Position disagrees with the runway projected from the telemetry pose.
     Position {
         /// Distance between the detected and the projected centres, pixels.
@@ -217,6 +223,10 @@ impl std::fmt::Display for Reject {
             } => write!(
                 f,
                 "near edge {measured_px:.0} px, expected about {expected_px:.0} px from telemetry"
+            ),
+            Reject::ClippedFar { ahead_m } => write!(
+                f,
+                "outline clipped at the horizon, but telemetry puts the whole runway {ahead_m:.0} m ahead"
             ),
             Reject::Position { offset_px } => {
                 write!(

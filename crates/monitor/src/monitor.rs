@@ -17,6 +17,10 @@ use crate::library::ReferenceLibrary;
 use crate::raster::{downscale_rgb, gray_crop, stretch_contrast};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
 
+/// A clipped outline is rejected when every runway corner is at least this far
+/// ahead of the aircraft along its heading (metres; generous for GNSS error).
+const CLIPPED_MIN_AHEAD_M: f64 = 150.0;
+
 /// Counters over a run, for the summary.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct MonitorStats {
@@ -797,6 +801,9 @@ impl Monitor {
         if let (Some(c), true) = (corners, r.has_corners) {
             self.check_size(&c, sample).map_err(|e| e.to_string())?;
         }
+        if r.has_corners && !all_in_front {
+            self.check_clipped(sample).map_err(|e| e.to_string())?;
+        }
         Ok(Detection {
             corners,
             bbox,
@@ -805,6 +812,45 @@ impl Monitor {
             inliers: inl,
             matches: matches.len(),
         })
+    }
+
+    /// With telemetry and runway.json: an outline clipped at the homography's
+    /// horizon says part of the runway is behind the camera. That is only possible
+    /// close to (or past) the threshold, or when the aircraft points well away from
+    /// the runway; if every runway corner lies more than
+    /// [`CLIPPED_MIN_AHEAD_M`] ahead of the aircraft along its heading, the clipped
+    /// outline is absurd. The margin absorbs GNSS error and attitude; it never
+    /// rejects anything without telemetry.
+    fn check_clipped(&self, sample: Option<&TelemetrySample>) -> Result<(), Reject> {
+        let (Some(s), Some(r), Some(lf)) = (sample, &self.runway, &self.threshold_frame) else {
+            return Ok(());
+        };
+        let a = lf.to_enu(s.lat_deg, s.lon_deg, s.alt_m);
+        let e = lf.to_enu(r.end.lat, r.end.lon, r.end.alt_m);
+        let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
+        if !(len.is_finite() && len > 1.0 && a.iter().all(|v| v.is_finite())) {
+            return Ok(());
+        }
+        // Unit vectors along the runway and to its left, in east/north.
+        let (ux, uy) = (e[0] / len, e[1] / len);
+        let (lx, ly) = (-uy, ux);
+        let hw = 0.5 * r.width_m;
+        let hdg = s.heading_deg.to_radians();
+        let (fx, fy) = (hdg.sin(), hdg.cos());
+        let corners = [
+            [lx * hw, ly * hw],
+            [e[0] + lx * hw, e[1] + ly * hw],
+            [e[0] - lx * hw, e[1] - ly * hw],
+            [-lx * hw, -ly * hw],
+        ];
+        let min_ahead = corners
+            .iter()
+            .map(|c| (c[0] - a[0]) * fx + (c[1] - a[1]) * fy)
+            .fold(f64::INFINITY, f64::min);
+        if min_ahead > CLIPPED_MIN_AHEAD_M {
+            return Err(Reject::ClippedFar { ahead_m: min_ahead });
+        }
+        Ok(())
     }
 
     /// With telemetry and runway.json: the near edge must be within a generous
