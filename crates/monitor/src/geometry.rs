@@ -319,6 +319,43 @@ pub fn near_edge_px(q: &Quad) -> f64 {
     dist(q[0], q[3])
 }
 
+/// The smallest distance (metres) by which a runway corner lies ahead of the
+/// aircraft along its heading, in a local east/north frame whose origin is the
+/// threshold's centre. `end` is the far end's centre, `width_m` the runway width,
+/// `aircraft` the aircraft's east/north position and `heading_deg` its true
+/// heading. `None` when the runway is degenerate or an input is not finite.
+pub fn min_corner_ahead_m(
+    aircraft: [f64; 2],
+    end: [f64; 2],
+    width_m: f64,
+    heading_deg: f64,
+) -> Option<f64> {
+    let len = (end[0] * end[0] + end[1] * end[1]).sqrt();
+    let finite = aircraft.iter().chain(end.iter()).all(|v| v.is_finite())
+        && width_m.is_finite()
+        && heading_deg.is_finite();
+    if !(finite && len > 1.0) {
+        return None;
+    }
+    // Unit vector to the left of the runway direction, in east/north.
+    let (lx, ly) = (-end[1] / len, end[0] / len);
+    let hw = 0.5 * width_m;
+    let hdg = heading_deg.to_radians();
+    let (fx, fy) = (hdg.sin(), hdg.cos());
+    let corners = [
+        [lx * hw, ly * hw],
+        [end[0] + lx * hw, end[1] + ly * hw],
+        [end[0] - lx * hw, end[1] - ly * hw],
+        [-lx * hw, -ly * hw],
+    ];
+    Some(
+        corners
+            .iter()
+            .map(|c| (c[0] - aircraft[0]) * fx + (c[1] - aircraft[1]) * fy)
+            .fold(f64::INFINITY, f64::min),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -439,5 +476,22 @@ mod tests {
         assert_eq!(w, 1.0);
         let sing = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, -1.0]];
         assert!(apply_homography(&sing, [1.0, 5.0]).is_none());
+    }
+
+    #[test]
+    fn corners_ahead_on_final_and_behind_after_the_threshold() {
+        // Runway 1800 m long heading north; aircraft 1000 m south, heading north.
+        let end = [0.0, 1800.0];
+        let d = min_corner_ahead_m([0.0, -1000.0], end, 30.0, 0.0).unwrap();
+        assert!((d - 1000.0).abs() < 1e-9, "{d}");
+        // Past the threshold the near corners are behind.
+        let d = min_corner_ahead_m([0.0, 100.0], end, 30.0, 0.0).unwrap();
+        assert!(d < 0.0, "{d}");
+        // Heading 90° away from the runway: the corners are abeam (about 0 m ahead).
+        let d = min_corner_ahead_m([0.0, -1000.0], end, 30.0, 90.0).unwrap();
+        assert!(d.abs() <= 15.0 + 1e-9, "{d}");
+        // Degenerate runway or NaN input: no answer rather than a wrong one.
+        assert!(min_corner_ahead_m([0.0, 0.0], [0.0, 0.5], 30.0, 0.0).is_none());
+        assert!(min_corner_ahead_m([f64::NAN, 0.0], end, 30.0, 0.0).is_none());
     }
 }

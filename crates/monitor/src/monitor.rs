@@ -11,7 +11,8 @@ use image::RgbImage;
 use crate::config::{Config, DecisionMode, GapAction, StaleAction, TelemetryMode, TrackerChoice};
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
-    apply_homography, bbox_area, check_polygon_general, iou, near_edge_px, BBox, Quad, Reject,
+    apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_edge_px,
+    BBox, Quad, Reject,
 };
 use crate::library::ReferenceLibrary;
 use crate::raster::{downscale_rgb, gray_crop, stretch_contrast};
@@ -827,26 +828,11 @@ impl Monitor {
         };
         let a = lf.to_enu(s.lat_deg, s.lon_deg, s.alt_m);
         let e = lf.to_enu(r.end.lat, r.end.lon, r.end.alt_m);
-        let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
-        if !(len.is_finite() && len > 1.0 && a.iter().all(|v| v.is_finite())) {
+        let Some(min_ahead) =
+            min_corner_ahead_m([a[0], a[1]], [e[0], e[1]], r.width_m, s.heading_deg)
+        else {
             return Ok(());
-        }
-        // Unit vectors along the runway and to its left, in east/north.
-        let (ux, uy) = (e[0] / len, e[1] / len);
-        let (lx, ly) = (-uy, ux);
-        let hw = 0.5 * r.width_m;
-        let hdg = s.heading_deg.to_radians();
-        let (fx, fy) = (hdg.sin(), hdg.cos());
-        let corners = [
-            [lx * hw, ly * hw],
-            [e[0] + lx * hw, e[1] + ly * hw],
-            [e[0] - lx * hw, e[1] - ly * hw],
-            [-lx * hw, -ly * hw],
-        ];
-        let min_ahead = corners
-            .iter()
-            .map(|c| (c[0] - a[0]) * fx + (c[1] - a[1]) * fy)
-            .fold(f64::INFINITY, f64::min);
+        };
         if min_ahead > CLIPPED_MIN_AHEAD_M {
             return Err(Reject::ClippedFar { ahead_m: min_ahead });
         }
