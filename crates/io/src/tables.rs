@@ -122,6 +122,15 @@ impl Table {
             })
     }
 
+    /// The indices of all `names`, in order; the first missing one is the error.
+    fn require_all<const N: usize>(&self, names: &[&str; N]) -> Result<[usize; N], IoError> {
+        let mut ix = [0usize; N];
+        for (slot, name) in ix.iter_mut().zip(names) {
+            *slot = self.require(name)?;
+        }
+        Ok(ix)
+    }
+
     fn optional(&self, name: &str) -> Option<usize> {
         self.cols.get(name).copied()
     }
@@ -358,10 +367,7 @@ pub fn read_telemetry(path: &Path) -> Result<Vec<TelemetryRow>, IoError> {
 /// Parses telemetry CSV text from any reader; `path` is used in messages.
 pub fn parse_telemetry<R: Read>(reader: R, path: &Path) -> Result<Vec<TelemetryRow>, IoError> {
     let t = load_table(reader, path)?;
-    let mut ix = [0usize; 11];
-    for (k, c) in TELEMETRY_COLUMNS.iter().enumerate() {
-        ix[k] = t.require(c)?;
-    }
+    let ix = t.require_all(&TELEMETRY_COLUMNS)?;
     let mut out: Vec<TelemetryRow> = Vec::with_capacity(t.rows.len());
     for (line, rec) in &t.rows {
         let c = Cell {
@@ -411,10 +417,7 @@ pub fn read_truth(path: &Path) -> Result<Vec<TruthRow>, IoError> {
 /// Parses truth CSV text from any reader; `path` is used in messages.
 pub fn parse_truth<R: Read>(reader: R, path: &Path) -> Result<Vec<TruthRow>, IoError> {
     let t = load_table(reader, path)?;
-    let mut ix = [0usize; 10];
-    for (k, c) in TRUTH_COLUMNS.iter().enumerate() {
-        ix[k] = t.require(c)?;
-    }
+    let ix = t.require_all(&TRUTH_COLUMNS)?;
     let corners = t.corner_columns()?;
     let mut out: Vec<TruthRow> = Vec::with_capacity(t.rows.len());
     for (line, rec) in &t.rows {
@@ -489,10 +492,7 @@ fn parse_decision(c: &Cell, ix: usize) -> Result<Decision, IoError> {
 /// Parses results CSV text from any reader; `path` is used in messages.
 pub fn parse_results<R: Read>(reader: R, path: &Path) -> Result<Vec<ResultRow>, IoError> {
     let t = load_table(reader, path)?;
-    let mut ix = [0usize; 10];
-    for (k, c) in RESULT_COLUMNS.iter().enumerate() {
-        ix[k] = t.require(c)?;
-    }
+    let ix = t.require_all(&RESULT_COLUMNS)?;
     let corners = t.corner_columns()?;
     let reference = t.optional("reference");
     let inliers = t.optional("inliers");
