@@ -32,6 +32,9 @@ pub struct Args {
     /// Decision rule.
     #[arg(long, value_enum, default_value = "default")]
     pub decision: run::DecisionArg,
+    /// The operator view, watching both approaches.
+    #[command(flatten)]
+    pub web: crate::web::WebArgs,
 }
 
 fn copy_dir(from: &Path, to: &Path) -> anyhow::Result<()> {
@@ -91,6 +94,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     println!("simulated in {:.1} s", t0.elapsed().as_secs_f64());
 
+    let web = crate::web::start(&args.web)?;
     let mut outputs = Vec::new();
     for (k, dir) in dirs.iter().enumerate() {
         let annotate = if args.no_video {
@@ -114,9 +118,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             fps: base.fps,
             quiet: false,
             summary_json: None,
+            web: Default::default(),
         };
         println!("\n== {} ==", plan[k].0);
-        let s = run::execute(&a)?;
+        let s = run::execute_with(&a, web.as_ref())?;
         run::print_summary(&s);
         outputs.push(s);
     }
@@ -146,5 +151,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     println!("  {}   (accuracy per distance bin)", plot.display());
     println!("done in {:.1} s", t0.elapsed().as_secs_f64());
+    crate::web::finish(&args.web, web);
     Ok(())
 }

@@ -9,7 +9,7 @@ use anyhow::{bail, Context};
 use glidepath_io::{read_camera, read_references, read_runway, FrameSource, Scenario};
 use glidepath_link::decision_out::DecisionOutConfig;
 use glidepath_link::frames::{list_images, Pace};
-use glidepath_link::live::{run_live, FailSafe, FrameFeed, LiveOptions};
+use glidepath_link::live::{run_live_with, FailSafe, FrameFeed, LiveOptions};
 use glidepath_link::mission::LandingRule;
 use glidepath_link::telemetry::{Activation, TelemetryConfig};
 use glidepath_monitor::{Config, DecisionMode, Monitor, ReferenceLibrary, TelemetryMode};
@@ -142,6 +142,9 @@ pub struct Args {
     /// Write the run summary as JSON here.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
+    /// The operator view.
+    #[command(flatten)]
+    pub web: crate::web::WebArgs,
 }
 
 /// Runs the subcommand.
@@ -290,7 +293,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     });
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
-    let summary = run_live(&mut monitor, &opts, &mut out, log)?;
+    let web = crate::web::start(&args.web)?;
+    let summary = run_live_with(&mut monitor, &opts, &mut out, log, &mut |rec, im, j| {
+        if let Some(w) = &web {
+            w.publish_with(rec, im, Some(j));
+        }
+    })?;
     eprintln!(
         "live: {} frames processed, {} dropped (keep-latest), {} decode failures; decisions STANDBY {} LAND {} ABORT {}; final {}",
         summary.frames_processed,
@@ -323,5 +331,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         std::fs::write(p, serde_json::to_string_pretty(&summary)?)
             .with_context(|| format!("writing {}", p.display()))?;
     }
+    crate::web::finish(&args.web, web);
     Ok(())
 }

@@ -10,6 +10,7 @@ mod refs;
 mod run;
 mod sim;
 mod track;
+mod web;
 
 /// Vision-based runway detection and land/abort monitor for fixed-wing UAVs.
 #[derive(Parser)]

@@ -86,6 +86,9 @@ pub struct Args {
     /// Also write the summary as JSON here (for bench scripts).
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
+    /// The operator view.
+    #[command(flatten)]
+    pub web: crate::web::WebArgs,
 }
 
 /// What a run did, for the summary and for `glidepath demo`.
@@ -229,6 +232,17 @@ fn sample_at(tel: &[TelemetryRow], t: f64) -> Option<&TelemetryRow> {
 
 /// Runs the monitor over the scenario or video in `args`; writes results (and annotation).
 pub fn execute(args: &Args) -> anyhow::Result<RunSummary> {
+    let web = crate::web::start(&args.web)?;
+    let summary = execute_with(args, web.as_ref())?;
+    crate::web::finish(&args.web, web);
+    Ok(summary)
+}
+
+/// [`execute`] publishing every frame to an operator view already started.
+pub fn execute_with(
+    args: &Args,
+    web: Option<&glidepath_web::WebSink>,
+) -> anyhow::Result<RunSummary> {
     let cfg = load_config(args)?;
 
     // Inputs.
@@ -425,6 +439,9 @@ pub fn execute(args: &Args) -> anyhow::Result<RunSummary> {
             telemetry: sample,
         });
         writer.write(&rec.to_result_row())?;
+        if let Some(w) = web {
+            w.publish(&rec, image.as_ref());
+        }
         ms.push(rec.ms);
         if rec.detected {
             frames_with_runway += 1;

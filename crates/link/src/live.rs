@@ -336,6 +336,25 @@ pub fn run_live(
     out: &mut dyn Write,
     log: Arc<dyn Fn(&str) + Send + Sync>,
 ) -> Result<LiveSummary, LinkError> {
+    run_live_with(monitor, opts, out, log, &mut |_, _, _| {})
+}
+
+/// Sees every processed frame of the live loop: the monitor's record, the
+/// frame (if it decoded) and the JSON line written for it (whose `decision`
+/// is the one reported after the fail-safe rules). Called on the monitor's
+/// thread: it must not block.
+pub type FrameObserver<'a> =
+    dyn FnMut(&FrameRecord, Option<&image::RgbImage>, &serde_json::Value) + 'a;
+
+/// [`run_live`] that also hands every processed frame to `observer` (e.g. the
+/// operator view).
+pub fn run_live_with(
+    monitor: &mut Monitor,
+    opts: &LiveOptions,
+    out: &mut dyn Write,
+    log: Arc<dyn Fn(&str) + Send + Sync>,
+    observer: &mut FrameObserver<'_>,
+) -> Result<LiveSummary, LinkError> {
     let clock = Clock::start();
     let has_live_telemetry = opts.mavlink.is_some() || opts.xplane.is_some();
     let mut tlog = match &opts.tlog {
@@ -539,6 +558,7 @@ pub fn run_live(
                     slot.dropped(),
                 );
                 j["go_around_armed"] = serde_json::Value::Bool(armed);
+                observer(&rec, f.image.as_ref(), &j);
                 let _ = writeln!(out, "{j}");
                 let _ = out.flush();
             }

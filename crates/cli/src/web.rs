@@ -1,0 +1,40 @@
+//! `--web [ADDR]`: the operator view (crates/web) for `run`, `live` and `demo`.
+
+use anyhow::Context;
+use glidepath_web::{WebConfig, WebSink, DEFAULT_ADDR};
+
+/// The operator-view flags, shared by the subcommands.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct WebArgs {
+    /// Serve the operator view (live page of frames and decisions) on ADDR; `--web` alone: 127.0.0.1:8787.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = DEFAULT_ADDR)]
+    pub web: Option<String>,
+    /// With --web: keep serving the final state after the run until Ctrl-C.
+    #[arg(long, requires = "web")]
+    pub web_hold: bool,
+}
+
+/// Starts the operator view if asked for, naming its address on stderr.
+pub fn start(args: &WebArgs) -> anyhow::Result<Option<WebSink>> {
+    let Some(addr) = &args.web else {
+        return Ok(None);
+    };
+    let sink = WebSink::start(WebConfig::at(addr)).with_context(|| {
+        format!("--web {addr}: give an address like {DEFAULT_ADDR} (write --web=ADDR, or put --web after positional arguments)")
+    })?;
+    eprintln!("operator view: {}", sink.url());
+    Ok(Some(sink))
+}
+
+/// After the run: with --web-hold, keep serving until the process is stopped.
+pub fn finish(args: &WebArgs, sink: Option<WebSink>) {
+    if let Some(s) = sink {
+        if args.web_hold {
+            eprintln!(
+                "operator view: run finished; still serving {} (Ctrl-C to stop)",
+                s.url()
+            );
+            s.join();
+        }
+    }
+}
