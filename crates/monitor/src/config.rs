@@ -173,6 +173,11 @@ impl Config {
             "must be in [0, 1]",
         )?;
         check(t.max_age_s > 0.0, "track.max_age_s", "must be > 0")?;
+        check(
+            t.refine_on_scale >= 1.0,
+            "track.refine_on_scale",
+            "must be >= 1",
+        )?;
         check(d.max_roi_px >= 64, "detect.max_roi_px", "must be >= 64")?;
         check(t.max_box_px >= 16, "track.max_box_px", "must be >= 16")?;
         let c = &self.decision;
@@ -317,6 +322,10 @@ pub struct DetectConfig {
     /// cluster of matches that puts its horizon near the runway magnifies the far
     /// corners without bound; a real view of a planar runway does not (0 disables).
     pub max_scale_ratio: f64,
+    /// When no library reference is accepted, match the last accepted detection's
+    /// frame (the keyframe) instead, at most this many times in a row before a
+    /// library reference must confirm again (0 disables keyframes).
+    pub keyframe_max_chain: u32,
 }
 
 impl Default for DetectConfig {
@@ -336,6 +345,7 @@ impl Default for DetectConfig {
             position_tolerance: 0.5,
             nearest_references: 3,
             max_scale_ratio: 16.0,
+            keyframe_max_chain: 20,
         }
     }
 }
@@ -371,6 +381,13 @@ pub struct TrackConfig {
     /// Drop the track when the last valid detection is older than this, seconds
     /// (or two refinement periods at the observed frame rate, if that is longer).
     pub max_age_s: f64,
+    /// Refine at once (before `refine_every`) when the tracked box's size differs
+    /// from the last detection's by more than this factor (1 disables).
+    pub refine_on_scale: f64,
+    /// A detection whose box overlaps a live track by less than `min_iou` replaces
+    /// the track only with at least this many inliers; otherwise the track is kept
+    /// (it is still dropped after `max_age_s` without a confirming detection).
+    pub override_inliers: usize,
 }
 
 impl Default for TrackConfig {
@@ -381,6 +398,8 @@ impl Default for TrackConfig {
             min_iou: 0.5,
             max_box_px: 96,
             max_age_s: 3.0,
+            refine_on_scale: 1.25,
+            override_inliers: 16,
         }
     }
 }

@@ -37,6 +37,8 @@ pub struct MonitorStats {
     pub rejected: u64,
     /// Tracker restarts because the tracked box disagreed with a fresh detection.
     pub disagreements: u64,
+    /// Detections accepted by matching the keyframe (no library reference passed).
+    pub keyframe_detections: u64,
     /// Frames on which the tracker reported a loss.
     pub tracker_losses: u64,
     /// Frames that failed to decode.
@@ -45,15 +47,61 @@ pub struct MonitorStats {
     pub telemetry_gaps: u64,
 }
 
+/// A 3×3 matrix, row-major.
+type M3 = [[f64; 3]; 3];
+
 /// A successful detection.
 #[derive(Debug, Clone)]
 struct Detection {
     corners: Option<Quad>,
     bbox: BBox,
+    /// The library reference it descends from (the winner, or the keyframe's).
     lib_index: usize,
-    reference: usize,
+    /// `references.json` index when a library reference won (None for a keyframe).
+    reference: Option<usize>,
     inliers: usize,
     matches: usize,
+    /// Keyframe links since the last library detection (0 = a library reference won).
+    chain: u32,
+    /// The map from the reference polygon's space to this frame, and the sign of
+    /// its w in front of the camera.
+    h: M3,
+    w_sign: f64,
+    /// The frame's keypoints (full-resolution pixels) and descriptors, to become the keyframe.
+    frame_features: Option<FrameFeatures>,
+}
+
+/// A frame's keypoints (full-resolution pixels) and descriptors.
+type FrameFeatures = (Vec<[f64; 2]>, Vec<[u8; 128]>);
+
+/// A homography fit that passed every check.
+struct Fit {
+    corners: Option<Quad>,
+    bbox: BBox,
+    inliers: usize,
+    h: M3,
+    w_sign: f64,
+}
+
+/// A frame of this approach whose runway a detection established. When no
+/// library reference gives an acceptable detection, the frame is matched against
+/// the keyframe: it was seen moments ago, in the same light and weather and from
+/// nearly the same pose, so it still matches when the runway has grown or the
+/// weather differs from the prior flight's. The runway polygon stays in the
+/// library reference's space and the maps are chained, so a polygon partly
+/// behind the camera is clipped exactly as for a library reference.
+#[derive(Debug, Clone)]
+struct Keyframe {
+    points: Vec<[f64; 2]>,
+    descriptors: Vec<[u8; 128]>,
+    /// Reference polygon space → keyframe, and the sign of w in front.
+    h: M3,
+    w_sign: f64,
+    corners: Quad,
+    has_corners: bool,
+    lib_index: usize,
+    chain: u32,
+    time_s: f64,
 }
 
 /// The landing monitor. Create once per flight; call [`Monitor::step`] per frame.
@@ -77,6 +125,9 @@ pub struct Monitor {
     frames_since_detect: u32,
     last_detection_t: Option<f64>,
     last_ref: Option<usize>,
+    keyframe: Option<Keyframe>,
+    /// The runway's growth rate from the last two detections: d ln(size) / dt, 1/s.
+    growth: Option<f64>,
     seen_telemetry: bool,
     was_active: bool,
     /// Smoothed frame interval, seconds (for the time windows that must span a refinement period).
@@ -164,6 +215,8 @@ impl Monitor {
             frames_since_detect: 0,
             last_detection_t: None,
             last_ref: None,
+            keyframe: None,
+            growth: None,
             seen_telemetry: false,
             was_active: false,
             frame_dt: None,
@@ -196,6 +249,8 @@ impl Monitor {
         self.frames_since_detect = 0;
         self.last_detection_t = None;
         self.last_ref = None;
+        self.keyframe = None;
+        self.growth = None;
     }
 
     /// Processes one frame. Never fails: problems show in the record's `note`,
@@ -425,6 +480,13 @@ impl Monitor {
                 rec.note = Some("track dropped: no confirming detection".into());
             }
         }
+        if self
+            .keyframe
+            .as_ref()
+            .is_some_and(|k| (time_s - k.time_s).is_nan() || time_s - k.time_s > max_age)
+        {
+            self.keyframe = None;
+        }
         // a. Track.
         let mut tracked: Option<(BBox, f64)> = None;
         if let Some(tr) = self.tracker.as_mut() {
@@ -437,12 +499,23 @@ impl Monitor {
             match out {
                 Ok(o) if !o.lost => {
                     let f = s as f64;
-                    let b = [
+                    let mut b = [
                         o.rect.x as f64 * f,
                         o.rect.y as f64 * f,
                         (o.rect.x + o.rect.w) as f64 * f,
                         (o.rect.y + o.rect.h) as f64 * f,
                     ];
+                    // The tracker's template keeps the runway's size at the last
+                    // detection; give the box the growth the detections predict.
+                    if let (Some(g), Some(db), Some(t)) =
+                        (self.growth, self.det_box, self.last_detection_t)
+                    {
+                        let predicted = (g * (time_s - t)).exp().clamp(0.5, 2.0);
+                        let tracked = (bbox_area(&b) / bbox_area(&db).max(1e-9)).sqrt();
+                        if tracked > 0.0 {
+                            b = expand_about(&b, self.camera.static_point, predicted / tracked);
+                        }
+                    }
                     let clipped = [b[0].max(0.0), b[1].max(0.0), b[2].min(w), b[3].min(h)];
                     if bbox_area(&clipped) >= self.cfg.detect.min_area_px {
                         tracked = Some((clipped, (o.confidence as f64).clamp(0.0, 1.0)));
@@ -458,9 +531,14 @@ impl Monitor {
             }
         }
         self.frames_since_detect = self.frames_since_detect.saturating_add(1);
+        let grown = match (tracked, self.det_box) {
+            (Some((tb, _)), Some(db)) => scale_changed(&db, &tb, self.cfg.track.refine_on_scale),
+            _ => false,
+        };
         let need_detect = tracked.is_none()
             || self.frames_since_detect >= self.cfg.track.refine_every
-            || self.tracker.is_none();
+            || self.tracker.is_none()
+            || grown;
 
         if need_detect {
             self.stats.detect_runs += 1;
@@ -474,9 +552,41 @@ impl Monitor {
                 // The track may have drifted off the runway: search the whole frame.
                 result = self.detect(img, None, sample);
             }
+            // A detection that contradicts a live track must be well supported to
+            // replace it: a few inliers clustered on one part of the runway give a
+            // plausible-looking but wrong outline more often than the track jumps.
+            // The prior is the tracked box, or the box reported on the previous
+            // frame when the tracker has just lost the runway.
+            let prior = tracked.map(|(b, _)| b).or(self.last_box);
+            if let (Ok(d), Some(tb)) = (&result, prior) {
+                let agree = iou(&tb, &d.bbox);
+                if agree < self.cfg.track.min_iou && d.inliers < self.cfg.track.override_inliers {
+                    self.stats.rejected += 1;
+                    result = Err(format!(
+                        "detection with {} inliers disagrees with the track (IoU {agree:.2}); kept the track",
+                        d.inliers
+                    ));
+                }
+            }
             match result {
-                Ok(d) => {
+                Ok(mut d) => {
                     self.stats.detections += 1;
+                    if d.chain > 0 {
+                        self.stats.keyframe_detections += 1;
+                    }
+                    if let Some((points, descriptors)) = d.frame_features.take() {
+                        self.keyframe = Some(Keyframe {
+                            points,
+                            descriptors,
+                            h: d.h,
+                            w_sign: d.w_sign,
+                            corners: self.lib.references[d.lib_index].corners,
+                            has_corners: self.lib.references[d.lib_index].has_corners,
+                            lib_index: d.lib_index,
+                            chain: d.chain,
+                            time_s,
+                        });
+                    }
                     if let Some((tb, _)) = tracked {
                         if iou(&tb, &d.bbox) < self.cfg.track.min_iou {
                             self.stats.disagreements += 1;
@@ -486,6 +596,13 @@ impl Monitor {
                             ));
                         }
                     }
+                    self.growth = match (self.last_detection_t, self.det_box) {
+                        (Some(t0), Some(b0)) if time_s > t0 && time_s - t0 <= max_age => {
+                            let (s0, s1) = (bbox_area(&b0).sqrt(), bbox_area(&d.bbox).sqrt());
+                            (s0 > 0.0 && s1 > 0.0).then(|| (s1 / s0).ln() / (time_s - t0))
+                        }
+                        _ => None,
+                    };
                     self.restart_tracker(img, &d.bbox);
                     self.frames_since_detect = 0;
                     self.last_detection_t = Some(time_s);
@@ -496,7 +613,7 @@ impl Monitor {
                     rec.bbox = Some(d.bbox);
                     rec.corners = d.corners;
                     rec.source = Source::Detect;
-                    rec.reference = Some(d.reference);
+                    rec.reference = d.reference;
                     rec.inliers = Some(d.inliers);
                     rec.matches = Some(d.matches);
                     rec.confidence = if d.matches > 0 {
@@ -689,6 +806,7 @@ impl Monitor {
         // The paper: the reference with the most good matches wins (ties: lower index).
         scored.sort_by(|a, b| b.1.len().cmp(&a.1.len()).then(a.0.cmp(&b.0)));
         let mut why = String::from("no reference matched");
+        let mut found: Option<Detection> = None;
         for (li, matches) in scored.iter().take(2) {
             if matches.len() < dc.min_matches {
                 if why == "no reference matched" {
@@ -701,21 +819,47 @@ impl Monitor {
                 break;
             }
             match self.try_reference(*li, matches, &dst_all, f, w, h, sample) {
-                Ok(d) => return Ok(d),
+                Ok(d) => {
+                    found = Some(d);
+                    break;
+                }
                 Err(e) => {
                     self.stats.rejected += 1;
                     why = format!("reference {}: {e}", self.lib.references[*li].index);
                 }
             }
         }
-        Err(why)
+        if found.is_none() {
+            if let Some(kf) = &self.keyframe {
+                match self.try_keyframe(kf, &feats.descriptors, &dst_all, f, w, h, sample) {
+                    Ok(d) => found = Some(d),
+                    Err(e) => {
+                        if !e.is_empty() {
+                            self.stats.rejected += 1;
+                            why = format!("{why}; keyframe: {e}");
+                        }
+                    }
+                }
+            }
+        }
+        match found {
+            Some(mut d) => {
+                if self.cfg.detect.keyframe_max_chain > 0 {
+                    d.frame_features = Some((dst_all, feats.descriptors));
+                }
+                Ok(d)
+            }
+            None => Err(why),
+        }
     }
 
+    /// Matches the frame against the keyframe (see [`Keyframe`]); an empty error
+    /// means the keyframe was not tried (chain too long, too few matches).
     #[allow(clippy::too_many_arguments)]
-    fn try_reference(
+    fn try_keyframe(
         &self,
-        li: usize,
-        matches: &[glidepath_features::Match],
+        kf: &Keyframe,
+        descriptors: &[[u8; 128]],
         dst_all: &[[f64; 2]],
         factor: f64,
         w: u32,
@@ -723,28 +867,70 @@ impl Monitor {
         sample: Option<&TelemetrySample>,
     ) -> Result<Detection, String> {
         let dc = &self.cfg.detect;
-        let r = &self.lib.references[li];
-        let src: Vec<[f64; 2]> = matches
-            .iter()
-            .map(|m| {
-                let k = r.features.keypoints[m.query];
-                [k.x as f64, k.y as f64]
-            })
-            .collect();
+        if kf.chain >= dc.keyframe_max_chain {
+            return Err(String::new());
+        }
+        let matches = match_descriptors(&kf.descriptors, descriptors, dc.ratio, false);
+        if matches.len() < dc.min_matches {
+            return Err(String::new());
+        }
+        let src: Vec<[f64; 2]> = matches.iter().map(|m| kf.points[m.query]).collect();
         let dst: Vec<[f64; 2]> = matches.iter().map(|m| dst_all[m.train]).collect();
+        let fit = self.fit_polygon(
+            &src,
+            &dst,
+            &kf.corners,
+            kf.has_corners,
+            Some((&kf.h, kf.w_sign)),
+            factor,
+            w,
+            h,
+            sample,
+        )?;
+        Ok(Detection {
+            corners: fit.corners,
+            bbox: fit.bbox,
+            lib_index: kf.lib_index,
+            reference: None,
+            inliers: fit.inliers,
+            matches: matches.len(),
+            chain: kf.chain + 1,
+            h: fit.h,
+            w_sign: fit.w_sign,
+            frame_features: None,
+        })
+    }
+
+    /// Fits a homography from a reference's (or keyframe's) matched points to the
+    /// frame and maps the runway polygon `corners` through it, with every
+    /// telemetry-free and telemetry sanity check.
+    #[allow(clippy::too_many_arguments)]
+    fn fit_polygon(
+        &self,
+        src: &[[f64; 2]],
+        dst: &[[f64; 2]],
+        corners: &Quad,
+        has_corners: bool,
+        pre: Option<(&M3, f64)>,
+        factor: f64,
+        w: u32,
+        h: u32,
+        sample: Option<&TelemetrySample>,
+    ) -> Result<Fit, String> {
+        let dc = &self.cfg.detect;
         let params = RansacParams {
             threshold: dc.ransac_threshold_px * factor,
             max_iters: dc.ransac_iters,
             confidence: 0.995,
             seed: 0x6c69_6465,
         };
-        let hm = find_homography(&src, &dst, &params).map_err(|e| e.to_string())?;
+        let hm = find_homography(src, dst, &params).map_err(|e| e.to_string())?;
         let inl = hm.inliers.iter().filter(|&&b| b).count();
         if inl < dc.min_inliers {
             return Err(format!("{inl} inliers (< {})", dc.min_inliers));
         }
-        if (inl as f64) < dc.min_inlier_ratio * matches.len() as f64 {
-            return Err(format!("{inl} of {} matches are inliers", matches.len()));
+        if (inl as f64) < dc.min_inlier_ratio * src.len() as f64 {
+            return Err(format!("{inl} of {} matches are inliers", src.len()));
         }
         // Which side of the homography's horizon the scene is on: that of the inliers.
         let Some(first) = hm.inliers.iter().position(|&b| b) else {
@@ -769,7 +955,16 @@ impl Monitor {
             if wm <= 0.0 {
                 return Err(Reject::Degenerate.to_string());
             }
-            for &c in r.corners.iter() {
+            for &c in corners.iter() {
+                // With a keyframe, the corner in the keyframe (skipped when it is
+                // behind the keyframe's camera).
+                let c = match pre {
+                    None => c,
+                    Some((p, sign)) => match apply_homography(p, c) {
+                        Some((q, wp)) if wp * sign > 0.0 => q,
+                        _ => continue,
+                    },
+                };
                 let wc = wf(c);
                 if wc <= 0.0 {
                     // Behind the camera: clipped below, judged by the polygon checks.
@@ -783,35 +978,85 @@ impl Monitor {
                 }
             }
         }
-        let (poly_ref, mapped, all_in_front) =
-            map_polygon(&hm.h, &r.corners, w_sign).ok_or_else(|| Reject::Degenerate.to_string())?;
+        // The whole map from the polygon's space to the frame, and which sign of its
+        // w is in front of the camera.
+        let (total, total_sign) = match pre {
+            None => (hm.h, w_sign),
+            Some((p, sign)) => (compose(&hm.h, p), w_sign * sign),
+        };
+        let (poly_ref, mapped, all_in_front) = map_polygon(&total, corners, total_sign)
+            .ok_or_else(|| Reject::Degenerate.to_string())?;
         let bbox = check_polygon_general(
             &poly_ref,
             &mapped,
-            r.has_corners && all_in_front,
+            has_corners && all_in_front,
             w as f64,
             h as f64,
             dc.min_area_px,
         )
         .map_err(|e| e.to_string())?;
-        let corners: Option<Quad> = if all_in_front {
+        let quad: Option<Quad> = if all_in_front {
             Some([mapped[0], mapped[1], mapped[2], mapped[3]])
         } else {
             None
         };
-        if let (Some(c), true) = (corners, r.has_corners) {
+        if let (Some(c), true) = (quad, has_corners) {
             self.check_size(&c, sample).map_err(|e| e.to_string())?;
         }
-        if r.has_corners && !all_in_front {
+        if has_corners && !all_in_front {
             self.check_clipped(sample).map_err(|e| e.to_string())?;
         }
-        Ok(Detection {
-            corners,
+        Ok(Fit {
+            corners: quad,
             bbox,
-            lib_index: li,
-            reference: r.index,
             inliers: inl,
+            h: total,
+            w_sign: total_sign,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn try_reference(
+        &self,
+        li: usize,
+        matches: &[glidepath_features::Match],
+        dst_all: &[[f64; 2]],
+        factor: f64,
+        w: u32,
+        h: u32,
+        sample: Option<&TelemetrySample>,
+    ) -> Result<Detection, String> {
+        let r = &self.lib.references[li];
+        let src: Vec<[f64; 2]> = matches
+            .iter()
+            .map(|m| {
+                let k = r.features.keypoints[m.query];
+                [k.x as f64, k.y as f64]
+            })
+            .collect();
+        let dst: Vec<[f64; 2]> = matches.iter().map(|m| dst_all[m.train]).collect();
+        let fit = self.fit_polygon(
+            &src,
+            &dst,
+            &r.corners,
+            r.has_corners,
+            None,
+            factor,
+            w,
+            h,
+            sample,
+        )?;
+        Ok(Detection {
+            corners: fit.corners,
+            bbox: fit.bbox,
+            lib_index: li,
+            reference: Some(r.index),
+            inliers: fit.inliers,
             matches: matches.len(),
+            chain: 0,
+            h: fit.h,
+            w_sign: fit.w_sign,
+            frame_features: None,
         })
     }
 
@@ -897,6 +1142,55 @@ fn map_polygon(h: &[[f64; 3]; 3], quad: &Quad, w_sign: f64) -> Option<MappedPoly
     Some((clipped, mapped, all_in_front))
 }
 
+/// Whether box `b`'s size (the square root of its area) differs from `a`'s by
+/// more than the factor `limit` either way (`limit` ≤ 1 disables the test). A
+/// tracker's template is the runway as it looked at the last detection; once
+/// the runway has grown (or shrunk) by this much the template is stale and
+/// detection should run before the scheduled refinement.
+fn scale_changed(a: &BBox, b: &BBox, limit: f64) -> bool {
+    if limit <= 1.0 {
+        return false;
+    }
+    let (sa, sb) = (bbox_area(a).sqrt(), bbox_area(b).sqrt());
+    if !(sa > 0.0 && sb > 0.0) {
+        return false;
+    }
+    let r = sb / sa;
+    r > limit || r < 1.0 / limit
+}
+
+/// Box `b` scaled by `k` about the point `focus`. Approaching a runway, the image
+/// expands about the focus of expansion, the point the aircraft flies towards
+/// (the static point), so that is where a growing runway's box grows from.
+fn expand_about(b: &BBox, focus: [f64; 2], k: f64) -> BBox {
+    if !(k.is_finite() && k > 0.0) {
+        return *b;
+    }
+    [
+        focus[0] + (b[0] - focus[0]) * k,
+        focus[1] + (b[1] - focus[1]) * k,
+        focus[0] + (b[2] - focus[0]) * k,
+        focus[1] + (b[3] - focus[1]) * k,
+    ]
+}
+
+/// `a · b`, scaled to unit Frobenius norm (a positive factor, so the sign of w is kept).
+fn compose(a: &M3, b: &M3) -> M3 {
+    let mut m = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            m[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    let n = m.iter().flatten().map(|v| v * v).sum::<f64>().sqrt();
+    if n > 0.0 && n.is_finite() {
+        for v in m.iter_mut().flatten() {
+            *v /= n;
+        }
+    }
+    m
+}
+
 fn grow(b: BBox, margin: f64, w: f64, h: f64) -> BBox {
     let (bw, bh) = (b[2] - b[0], b[3] - b[1]);
     // At least 96 px of context around small boxes, so SIFT has scale space to work in.
@@ -929,6 +1223,38 @@ mod tests {
         assert_eq!(wrap_deg(350.0), -10.0);
         assert_eq!(wrap_deg(-350.0), 10.0);
         assert_eq!(wrap_deg(5.0), 5.0);
+    }
+
+    #[test]
+    fn scale_change_either_way_beyond_the_limit() {
+        let a = [0.0, 0.0, 100.0, 100.0];
+        assert!(!scale_changed(&a, &[10.0, 10.0, 120.0, 120.0], 1.25));
+        assert!(scale_changed(&a, &[0.0, 0.0, 130.0, 130.0], 1.25));
+        assert!(scale_changed(&a, &[0.0, 0.0, 70.0, 70.0], 1.25));
+        // 1 disables the test.
+        assert!(!scale_changed(&a, &[0.0, 0.0, 300.0, 300.0], 1.0));
+    }
+
+    #[test]
+    fn boxes_expand_about_the_focus() {
+        let b = [110.0, 100.0, 130.0, 120.0];
+        let e = expand_about(&b, [100.0, 100.0], 2.0);
+        assert_eq!(e, [120.0, 100.0, 160.0, 140.0]);
+        assert_eq!(expand_about(&b, [0.0, 0.0], f64::NAN), b);
+    }
+
+    #[test]
+    fn composed_maps_chain_and_keep_the_sign_of_w() {
+        // Translation by (5, 0) then scale by 2: (1, 1) -> (6, 1) -> (12, 2).
+        let t = [[1.0, 0.0, 5.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let s = [[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 1.0]];
+        let m = compose(&s, &t);
+        let (p, w) = apply_homography(&m, [1.0, 1.0]).unwrap();
+        assert!((p[0] - 12.0).abs() < 1e-9 && (p[1] - 2.0).abs() < 1e-9);
+        assert!(w > 0.0);
+        let neg = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
+        let (_, w2) = apply_homography(&compose(&neg, &t), [1.0, 1.0]).unwrap();
+        assert!(w2 < 0.0);
     }
 
     #[test]
