@@ -28,14 +28,48 @@ def run(bin_, *args):
 
 
 def cv_time(fn, reps):
-    ts = []
+    """Min wall and min thread-CPU time (ms) of `reps` calls, and the last result."""
+    wall, cpu = [], []
     res = None
     for _ in range(reps):
+        c = time.thread_time()
         t = time.perf_counter()
         res = fn()
-        ts.append((time.perf_counter() - t) * 1e3)
-    ts.sort()
-    return ts[0], ts[len(ts) // 2], res
+        wall.append((time.perf_counter() - t) * 1e3)
+        cpu.append((time.thread_time() - c) * 1e3)
+    return min(wall), min(cpu), res
+
+
+def med(v):
+    v = sorted(v)
+    n = len(v)
+    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
+
+
+def alternate(rounds, cv_fn, ours_fn):
+    """Runs OpenCV and ours alternately `rounds` times (each round: min of a few calls).
+    Returns per-round lists of (cv_wall, cv_cpu), (ours_wall, ours_cpu) and the last results."""
+    cv, ours = [], []
+    cres = ores = None
+    for _ in range(rounds):
+        cw, cc, cres = cv_fn()
+        ores = ours_fn()
+        cv.append((cw, cc))
+        ours.append((ores["ms_min"], ores.get("cpu_ms_min", float("nan"))))
+    return cv, ours, cres, ores
+
+
+def speed_line(name, cv, ours, extra=""):
+    """Medians over rounds of the per-round minima; ratio of the medians and the range
+    of the per-round ratios, for wall and CPU time."""
+    out = []
+    for k, label in ((0, "wall"), (1, "cpu")):
+        c = [r[k] for r in cv]
+        o = [r[k] for r in ours]
+        rr = sorted(oo / cc for oo, cc in zip(o, c))
+        out.append("%s ours %6.1f / OpenCV %6.1f ms = %.2f (rounds %.2f-%.2f)"
+                   % (label, med(o), med(c), med(o) / med(c), rr[0], rr[-1]))
+    print("%-40s %s%s" % (name, " | ".join(out), extra))
 
 
 def test_images(tmp):
@@ -78,7 +112,9 @@ def corner_error(h_est, h_true, w=800, hh=640):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", required=True, help="path of the features_bench example binary")
-    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--reps", type=int, default=3, help="calls per round (the round's time is their min)")
+    ap.add_argument("--rounds", type=int, default=5, help="alternated OpenCV/ours rounds")
+    ap.add_argument("--skip-kornia", action="store_true", help="skip the slow kornia-imgproc agreement")
     ap.add_argument("--threads", type=int, default=1, help="our SIFT threads (OpenCV stays at 1)")
     a = ap.parse_args()
     cv2.setNumThreads(1)
@@ -86,18 +122,19 @@ def main():
     tmp = tempfile.mkdtemp(prefix="features_bench_")
     sift = cv2.SIFT_create()
 
-    print("\n== detect+describe, 1280x720, min of %d runs (median in brackets) ==" % a.reps)
+    print("\n== detect+describe, 1280x720, one thread: %d alternated rounds, each the min of %d calls;"
+          " medians over rounds ==" % (a.rounds, a.reps))
     imgs, paths = test_images(tmp)
     for name, im in imgs.items():
-        cmin, cmed, (kp, _) = cv_time(lambda: sift.detectAndCompute(im, None), a.reps)
-        o = run(a.bin, "detect", paths[name], "--reps", a.reps, "--threads", a.threads)
-        print("%-40s ours %7.1f ms (%7.1f) %5d kp | OpenCV %7.1f ms (%7.1f) %5d kp | ours/OpenCV %.2f"
-              % (name, o["ms_min"], o["ms_median"], o["keypoints"], cmin, cmed, len(kp), o["ms_min"] / cmin))
+        cv, ours, (kp, _), o = alternate(
+            a.rounds,
+            lambda: cv_time(lambda: sift.detectAndCompute(im, None), a.reps),
+            lambda: run(a.bin, "detect", paths[name], "--reps", a.reps, "--threads", a.threads))
+        speed_line(name, cv, ours, " | %d kp ours, %d OpenCV" % (o["keypoints"], len(kp)))
         o = run(a.bin, "detect", paths[name], "--reps", a.reps, "--threads", a.threads, "--no-upsample")
-        s2 = cv2.SIFT_create()
         # OpenCV has no switch for the 2x octave; report ours alone.
-        print("%-40s ours %7.1f ms (%7.1f) %5d kp (no 2x octave)" % ("", o["ms_min"], o["ms_median"], o["keypoints"]))
-        del s2
+        print("%-40s ours without the 2x octave: wall %.1f ms, cpu %.1f ms, %d kp"
+              % ("", o["ms_min"], o["cpu_ms_min"], o["keypoints"]))
 
     print("\n== 2-NN matching, 500 x 2000 real SIFT descriptors (graf1 vs graf3), ratio 0.75 ==")
     g1 = cv2.imread(os.path.join(DATA, "graf", "graf1.png"), cv2.IMREAD_GRAYSCALE)
@@ -110,11 +147,11 @@ def main():
     t.astype(np.uint8).tofile(tb)
     bf = cv2.BFMatcher(cv2.NORM_L2)
     reps = max(a.reps, 10)
-    cmin, cmed, knn = cv_time(lambda: bf.knnMatch(q, t, k=2), reps)
+    cv, ours, knn, o = alternate(a.rounds, lambda: cv_time(lambda: bf.knnMatch(q, t, k=2), reps),
+                                 lambda: run(a.bin, "match", qb, tb, "--reps", reps))
     cgood = sum(1 for m, n in knn if m.distance < 0.75 * n.distance)
-    o = run(a.bin, "match", qb, tb, "--reps", reps)
-    print("ours %.2f ms (%.2f) %d matches | OpenCV BFMatcher knnMatch %.2f ms (%.2f) %d matches | ours/OpenCV %.3f"
-          % (o["ms_min"], o["ms_median"], o["matches"], cmin, cmed, cgood, o["ms_min"] / cmin))
+    speed_line("500 x 2000 (vs BFMatcher.knnMatch)", cv, ours,
+               " | %d matches ours, %d OpenCV" % (o["matches"], cgood))
 
     print("\n== graf quality: ratio 0.75, correct = within 3 px of the true homography ==")
     gpaths = {}
@@ -141,6 +178,18 @@ def main():
               "OpenCV: %4d kp1 %4d kp%d %4d matches %4d correct, corner err %7.2f px | correct ours/OpenCV %.3f"
               % (n, len(k1), len(k2), n, len(mm), o_ok, o_err, len(kp1), len(kpn), n, len(good), c_ok, c_err,
                  o_ok / max(c_ok, 1)))
+
+    if a.skip_kornia:
+        return 0
+    print("\n== agreement with kornia-imgproc 0.2 SIFT (same gray image, one thread each, 1 run) ==")
+    print("coincide = within 1 px and 5 % in size; octave/angle (within 1 deg)/descriptor agreement of those pairs")
+    for name, path in (("graf1 800x640", gpaths[1]), ("graf1 resized to 1280x720", paths["graf1 resized to 1280x720"])):
+        o = run(a.bin, "kornia", path)
+        print("%-26s ours %4d kp, kornia %4d | coincide: ours %.4f kornia's %.4f (within 0.01 px: %.4f) | "
+              "same octave %.4f, angle %.4f, identical descriptor %.4f (mean L2 %.2f) | cpu time ours %.0f ms, kornia %.0f ms"
+              % (name, o["ours"], o["kornia"], o["ours_matched"], o["kornia_matched"], o["ours_exact"],
+                 o["same_octave"], o["same_angle"], o["same_descriptor"], o["mean_descriptor_l2"],
+                 o["ours_cpu_ms_min"], o["kornia_cpu_ms_min"]))
 
 
 if __name__ == "__main__":

@@ -7,7 +7,13 @@
 //!   `N × 128` u8 descriptor files.
 //! - `features_bench pair IMG1 IMG2 [--ratio R]` prints keypoints of both, ratio-test
 //!   matches and the estimated homography as JSON.
+//! - `features_bench kornia IMG [--reps N] [--no-upsample]` runs ours and
+//!   kornia-imgproc 0.2's SIFT (one thread each) on the same gray image and prints their
+//!   times and keypoint agreement as JSON.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+#[path = "../tests/support/kornia.rs"]
+mod kornia;
 
 use std::time::Instant;
 
@@ -21,6 +27,14 @@ fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
         .unwrap_or(default)
+}
+
+/// CPU time of the calling thread, ms (Linux; falls back to 0 elsewhere).
+fn thread_cpu_ms() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .map_or(0.0, |ns| ns * 1e-6)
 }
 
 fn stats(mut v: Vec<f64>) -> (f64, f64) {
@@ -63,13 +77,17 @@ fn main() {
             let reps = arg(&args, "--reps", 5usize);
             let mut sift = Sift::new(params(&args));
             let mut times = Vec::new();
+            let mut cpu = Vec::new();
             let mut f = Features::default();
             for _ in 0..reps.max(1) {
+                let c = thread_cpu_ms();
                 let t = Instant::now();
                 f = sift.detect_and_compute(&img, None).unwrap();
                 times.push(t.elapsed().as_secs_f64() * 1e3);
+                cpu.push(thread_cpu_ms() - c);
             }
             let (min, med) = stats(times);
+            let (cpu_min, cpu_med) = stats(cpu);
             if let Some(out) = args
                 .iter()
                 .position(|a| a == "--out")
@@ -81,7 +99,8 @@ fn main() {
             }
             println!(
                 "{}",
-                serde_json::json!({"ms_min": min, "ms_median": med, "keypoints": f.keypoints.len(),
+                serde_json::json!({"ms_min": min, "ms_median": med, "cpu_ms_min": cpu_min,
+                    "cpu_ms_median": cpu_med, "keypoints": f.keypoints.len(),
                     "width": img.width(), "height": img.height()})
             );
         }
@@ -91,16 +110,21 @@ fn main() {
             let reps = arg(&args, "--reps", 10usize);
             let ratio = arg(&args, "--ratio", 0.75f32);
             let mut times = Vec::new();
+            let mut cpu = Vec::new();
             let mut n = 0;
             for _ in 0..reps.max(1) {
+                let c = thread_cpu_ms();
                 let s = Instant::now();
                 n = match_descriptors(&q, &t, ratio, false).len();
                 times.push(s.elapsed().as_secs_f64() * 1e3);
+                cpu.push(thread_cpu_ms() - c);
             }
             let (min, med) = stats(times);
+            let (cpu_min, cpu_med) = stats(cpu);
             println!(
                 "{}",
-                serde_json::json!({"ms_min": min, "ms_median": med, "matches": n, "query": q.len(), "train": t.len()})
+                serde_json::json!({"ms_min": min, "ms_median": med, "cpu_ms_min": cpu_min,
+                    "cpu_ms_median": cpu_med, "matches": n, "query": q.len(), "train": t.len()})
             );
         }
         Some("pair") => {
@@ -146,8 +170,53 @@ fn main() {
             });
             println!("{j}");
         }
+        Some("kornia") => {
+            let img = image::open(&args[1]).unwrap().to_luma8();
+            let reps = arg(&args, "--reps", 1usize).max(1);
+            let upsample = !args.iter().any(|a| a == "--no-upsample");
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap();
+            let (mut to, mut tk) = (Vec::new(), Vec::new());
+            let (mut co, mut ck) = (Vec::new(), Vec::new());
+            let (mut ours, mut theirs) = (Features::default(), Features::default());
+            for _ in 0..reps {
+                let c = thread_cpu_ms();
+                let t = Instant::now();
+                ours = kornia::our_sift(&img, upsample);
+                to.push(t.elapsed().as_secs_f64() * 1e3);
+                co.push(thread_cpu_ms() - c);
+                // kornia's one-thread pool runs on its own worker thread: time that thread.
+                let (ms, cpu, f) = pool.install(|| {
+                    let c = thread_cpu_ms();
+                    let t = Instant::now();
+                    let f = kornia::kornia_sift(&img, upsample);
+                    (t.elapsed().as_secs_f64() * 1e3, thread_cpu_ms() - c, f)
+                });
+                theirs = f;
+                tk.push(ms);
+                ck.push(cpu);
+            }
+            let a = kornia::agreement(&ours, &theirs);
+            let (omin, omed) = stats(to);
+            let (kmin, kmed) = stats(tk);
+            let (ocpu, _) = stats(co);
+            let (kcpu, _) = stats(ck);
+            println!(
+                "{}",
+                serde_json::json!({"ours": a.ours, "kornia": a.theirs,
+                    "ours_matched": a.ours_matched, "kornia_matched": a.theirs_matched,
+                    "ours_exact": a.ours_exact, "same_octave": a.same_octave,
+                    "same_angle": a.same_angle, "same_descriptor": a.same_descriptor,
+                    "mean_descriptor_l2": a.mean_descriptor_l2,
+                    "ours_ms_min": omin, "ours_ms_median": omed,
+                    "kornia_ms_min": kmin, "kornia_ms_median": kmed,
+                    "ours_cpu_ms_min": ocpu, "kornia_cpu_ms_min": kcpu})
+            );
+        }
         _ => {
-            eprintln!("usage: features_bench detect IMG | match Q.bin T.bin | pair IMG1 IMG2");
+            eprintln!("usage: features_bench detect IMG | match Q.bin T.bin | pair IMG1 IMG2 | kornia IMG");
             std::process::exit(2);
         }
     }
