@@ -10,13 +10,11 @@
 //! thresholded at 0.5 (the paper solves a Markov random field instead).
 
 use crate::common::{
-    check_frame, gaussian_labels, nice_size, patch_std, peak_subpixel, psr, validate_init, wrap,
-    LossJudge,
+    check_frame, gaussian_labels, peak_subpixel, Core, Decision, Policy, TemplateSpec,
 };
-use crate::common::{near, Verdict};
-use crate::features::{extract, hann2, sample_rgb, FeatScratch, FeatureSet};
+use crate::features::{extract, hann2, FeatScratch, FeatureSet};
 use crate::fft::Fft2;
-use crate::scale::{ScaleFilter, ScaleParams};
+use crate::scale::ScaleParams;
 use crate::{Rect, TrackError, TrackOutput, Tracker};
 use image::RgbImage;
 use rustfft::num_complex::Complex32;
@@ -49,15 +47,15 @@ pub struct CsrtParams {
     pub hist_bins: usize,
     /// Colour histogram learning rate.
     pub hist_lr: f32,
-    /// Peak-to-sidelobe ratio below which the target is reported lost (and the model frozen).
+    /// Peak-to-sidelobe ratio below which a frame is a failure: nothing is learned and the
+    /// target is reported lost.
     pub psr_lost: f32,
-    /// The target is also reported lost when the PSR falls below this fraction of its running
-    /// mean over tracked frames.
+    /// A frame whose PSR falls below this fraction of its running mean is uncertain: nothing
+    /// is learned (filters, channel weights, colour models, scale), the box is predicted.
     pub psr_relative_lost: f32,
-    /// On uncertain frames (PSR well below its running mean, reported lost) with the peak
-    /// near the last position, the tracker still moves, rescales and learns, at this fraction
-    /// of the learning rates; 0 holds the model.
-    pub uncertain_lr: f32,
+    /// Uncertain frames in a row after which the target is reported lost; until then the
+    /// predicted box is reported with `lost = false` (a short partial occlusion).
+    pub max_predicted_frames: u32,
     /// Feature channels.
     pub features: FeatureSet,
     /// Scale filter.
@@ -81,7 +79,7 @@ impl Default for CsrtParams {
             hist_lr: 0.04,
             psr_lost: 5.0,
             psr_relative_lost: 0.6,
-            uncertain_lr: 0.0,
+            max_predicted_frames: 10,
             features: FeatureSet::default(),
             scale: ScaleParams::default(),
         }
@@ -95,20 +93,7 @@ pub struct Csrt {
 }
 
 struct State {
-    frame_size: (u32, u32),
-    cx: f32,
-    cy: f32,
-    scale: f32,
-    judge: LossJudge,
-    min_scale: f32,
-    max_scale: f32,
-    target: (f32, f32),
-    template: (f32, f32),
-    ww: usize,
-    wh: usize,
-    cw: usize,
-    ch: usize,
-    ratio: f32,
+    core: Core,
     fft: Fft2,
     yf: Vec<Complex32>,
     window: Vec<f32>,
@@ -119,9 +104,7 @@ struct State {
     det_rel: Vec<f32>,
     hist_fg: Vec<f32>,
     hist_bg: Vec<f32>,
-    scale_filter: ScaleFilter,
     // scratch
-    rgb: Vec<[f32; 3]>,
     feat_s: FeatScratch,
     feats: Vec<Vec<f32>>,
     spec: Vec<Vec<Complex32>>,
@@ -147,35 +130,11 @@ impl Csrt {
 }
 
 impl State {
-    fn target_rect(&self) -> Rect {
-        let (w, h) = (self.target.0 * self.scale, self.target.1 * self.scale);
-        Rect {
-            x: self.cx - w * 0.5,
-            y: self.cy - h * 0.5,
-            w,
-            h,
-        }
-    }
-
-    /// Samples the template patch at the current centre and scale into `self.rgb`.
-    fn sample(&mut self, frame: &RgbImage) {
-        sample_rgb(
-            frame,
-            self.cx,
-            self.cy,
-            self.template.0 * self.scale,
-            self.template.1 * self.scale,
-            self.ww,
-            self.wh,
-            &mut self.rgb,
-        );
-    }
-
     fn features(&mut self, set: FeatureSet, cell: usize) {
         extract(
-            &self.rgb,
-            self.ww,
-            self.wh,
+            &self.core.rgb,
+            self.core.ww,
+            self.core.wh,
             cell,
             set,
             &self.window,
@@ -198,9 +157,9 @@ impl State {
     fn segment(&mut self, p: &CsrtParams, first: bool) {
         let bins = p.hist_bins.clamp(2, 64);
         let nb = bins * bins * bins;
-        let (ww, wh) = (self.ww, self.wh);
-        let tw = self.target.0 * self.ratio;
-        let th = self.target.1 * self.ratio;
+        let (ww, wh) = (self.core.ww, self.core.wh);
+        let tw = self.core.target.0 * self.core.ratio;
+        let th = self.core.target.1 * self.core.ratio;
         let (x0, x1) = (ww as f32 * 0.5 - tw * 0.5, ww as f32 * 0.5 + tw * 0.5);
         let (y0, y1) = (wh as f32 * 0.5 - th * 0.5, wh as f32 * 0.5 + th * 0.5);
         let mut hf = vec![0.0f32; nb];
@@ -209,7 +168,7 @@ impl State {
             let yc = y as f32 + 0.5;
             for x in 0..ww {
                 let xc = x as f32 + 0.5;
-                let i = Self::hist_index(&self.rgb[y * ww + x], bins);
+                let i = Self::hist_index(&self.core.rgb[y * ww + x], bins);
                 if xc >= x0 && xc < x1 && yc >= y0 && yc < y1 {
                     hf[i] += 1.0;
                 } else {
@@ -245,7 +204,7 @@ impl State {
         }
         // per-pixel posterior with a central prior, averaged per cell
         let cell = p.cell;
-        let (cw, chh) = (self.cw, self.ch);
+        let (cw, chh) = (self.core.cw, self.core.ch);
         self.post.clear();
         self.post.resize(cw * chh, 0.0);
         let (mx, my) = (ww as f32 * 0.5, wh as f32 * 0.5);
@@ -255,7 +214,7 @@ impl State {
                 let dx = (x as f32 + 0.5 - mx) / (0.5 * tw).max(1.0);
                 let r2 = dx * dx + dy * dy;
                 let prior = 0.5 + 0.4 * (1.0 - r2).max(0.0);
-                let i = Self::hist_index(&self.rgb[y * ww + x], bins);
+                let i = Self::hist_index(&self.core.rgb[y * ww + x], bins);
                 let pf = self.hist_fg[i] * prior;
                 let pb = self.hist_bg[i] * (1.0 - prior);
                 let post = if pf + pb > 1e-12 { pf / (pf + pb) } else { 0.5 };
@@ -293,8 +252,8 @@ impl State {
 
     fn default_mask_grown(&self, cx: usize, cy: usize, tw: f32, th: f32, cell: usize) -> bool {
         let c = cell as f32;
-        let xc = (cx as f32 + 0.5) * c - self.ww as f32 * 0.5;
-        let yc = (cy as f32 + 0.5) * c - self.wh as f32 * 0.5;
+        let xc = (cx as f32 + 0.5) * c - self.core.ww as f32 * 0.5;
+        let yc = (cy as f32 + 0.5) * c - self.core.wh as f32 * 0.5;
         xc.abs() <= tw * 0.5 + c && yc.abs() <= th * 0.5 + c
     }
 
@@ -372,31 +331,29 @@ impl State {
 
 impl Tracker for Csrt {
     fn init(&mut self, frame: &RgbImage, rect: Rect) -> Result<(), TrackError> {
-        validate_init(frame, rect)?;
         let p = self.p;
-        let cell = p.cell.clamp(1, 16);
-        let (tw, th) = (rect.w, rect.h);
-        let pad = p.padding.max(0.0) * (tw * th).sqrt();
-        let (pw, ph) = (tw + pad, th + pad);
-        let mut ratio = 1.0f32;
-        if pw * ph > p.template_size * p.template_size {
-            ratio = p.template_size / (pw * ph).sqrt();
-        }
-        if pw.min(ph) * ratio < p.min_template_side {
-            ratio = p.min_template_side / pw.min(ph);
-        }
-        let cw = nice_size(((pw * ratio) / cell as f32).round().max(4.0) as usize);
-        let chh = nice_size(((ph * ratio) / cell as f32).round().max(4.0) as usize);
-        let (ww, wh) = (cw * cell, chh * cell);
-        // template in frame pixels at scale 1, matching the working grid exactly
-        let template = (ww as f32 / ratio, wh as f32 / ratio);
+        let spec = TemplateSpec {
+            padding: p.padding,
+            template_size: p.template_size,
+            min_template_side: p.min_template_side,
+            cell: p.cell,
+            min_cells: 4,
+        };
+        let policy = Policy {
+            psr_lost: p.psr_lost,
+            psr_relative: p.psr_relative_lost,
+            max_predicted: p.max_predicted_frames,
+        };
+        let mut core = Core::new(frame, rect, spec, policy, p.scale)?;
+        let (cw, chh, cell) = (core.cw, core.ch, core.cell);
+        let (ww, wh) = (core.ww, core.wh);
         let window = hann2(cw, chh);
         let y = gaussian_labels(cw, chh, p.gsl_sigma.max(0.1));
         let mut fft = Fft2::new(cw, chh);
         let mut yf: Vec<Complex32> = y.iter().map(|&v| Complex32::new(v, 0.0)).collect();
         fft.forward(&mut yf);
         let mut default_mask = vec![0.0f32; cw * chh];
-        let (twr, thr) = (tw * ratio, th * ratio);
+        let (twr, thr) = (rect.w * core.ratio, rect.h * core.ratio);
         for cy in 0..chh {
             for cx in 0..cw {
                 let xc = (cx as f32 + 0.5) * cell as f32 - ww as f32 * 0.5;
@@ -408,24 +365,9 @@ impl Tracker for Csrt {
                 }
             }
         }
-        let (fw, fh) = (frame.width() as f32, frame.height() as f32);
-        let min_scale = (4.0 / tw.min(th)).min(1.0);
-        let max_scale = (fw / tw).min(fh / th).max(1.0) * 1.5;
+        core.sample(frame);
         let mut st = State {
-            frame_size: (frame.width(), frame.height()),
-            cx: rect.x + tw * 0.5,
-            cy: rect.y + th * 0.5,
-            scale: 1.0,
-            judge: LossJudge::new(p.psr_lost, p.psr_relative_lost),
-            min_scale,
-            max_scale,
-            target: (tw, th),
-            template,
-            ww,
-            wh,
-            cw,
-            ch: chh,
-            ratio,
+            core,
             fft,
             yf,
             window,
@@ -436,8 +378,6 @@ impl Tracker for Csrt {
             det_rel: Vec::new(),
             hist_fg: Vec::new(),
             hist_bg: Vec::new(),
-            scale_filter: ScaleFilter::new(p.scale, tw, th),
-            rgb: Vec::new(),
             feat_s: FeatScratch::default(),
             feats: Vec::new(),
             spec: Vec::new(),
@@ -449,7 +389,6 @@ impl Tracker for Csrt {
             resp: Vec::new(),
             post: Vec::new(),
         };
-        st.sample(frame);
         st.segment(&p, true);
         st.features(p.features, cell);
         let lrn = st.learn(&p);
@@ -457,19 +396,17 @@ impl Tracker for Csrt {
         let k = lrn.len();
         st.weights = normalise(lrn.iter().map(|v| v.max(0.0)).collect(), k);
         st.det_rel = vec![1.0; k];
-        st.scale_filter.train(frame, st.cx, st.cy, tw, th);
         self.st = Some(st);
         Ok(())
     }
 
     fn update(&mut self, frame: &RgbImage) -> Result<TrackOutput, TrackError> {
         let p = self.p;
-        let cell = p.cell.clamp(1, 16);
         let st = self.st.as_mut().ok_or(TrackError::NotInitialised)?;
-        check_frame(frame, st.frame_size)?;
+        check_frame(frame, st.core.frame_size)?;
+        let cell = st.core.cell;
         // detection
-        st.sample(frame);
-        let flat = patch_std(&st.rgb) < 1e-3;
+        let flat = st.core.sample(frame);
         st.features(p.features, cell);
         let n = st.fft.len();
         let k = st.spec.len();
@@ -492,65 +429,23 @@ impl Tracker for Csrt {
                 *r += wgt * v;
             }
         }
-        let (cw, chh) = (st.cw, st.ch);
-        let (fx, fy, px, py, peak) = peak_subpixel(&st.resp, cw, chh);
-        let ex = ((st.target.0 * st.ratio / cell as f32) * 0.5)
-            .ceil()
-            .max(2.0) as usize;
-        let ey = ((st.target.1 * st.ratio / cell as f32) * 0.5)
-            .ceil()
-            .max(2.0) as usize;
-        let conf = if flat || !peak.is_finite() || peak <= 0.0 {
-            0.0
-        } else {
-            psr(&st.resp, cw, chh, px, py, ex.min(cw / 3), ey.min(chh / 3))
-        };
-        let verdict = st.judge.judge(conf);
-        if verdict == Verdict::Lost {
-            return Ok(TrackOutput {
-                rect: st.target_rect(),
-                confidence: conf,
-                lost: true,
-            });
-        }
-        let step = cell as f32 / st.ratio * st.scale;
-        let (dx, dy) = (wrap(fx, cw) * step, wrap(fy, chh) * step);
-        let (fw, fh) = (frame.width() as f32, frame.height() as f32);
-        let uncertain = verdict == Verdict::Uncertain;
-        if uncertain {
-            let (tw, th) = (st.target.0 * st.scale, st.target.1 * st.scale);
-            if !near(dx, dy, tw, th) || p.uncertain_lr <= 0.0 {
-                if near(dx, dy, tw, th) {
-                    st.cx = (st.cx + dx).clamp(0.0, fw - 1.0);
-                    st.cy = (st.cy + dy).clamp(0.0, fh - 1.0);
-                }
-                return Ok(TrackOutput {
-                    rect: st.target_rect(),
-                    confidence: conf,
-                    lost: true,
-                });
-            }
+        let (ex, ey) = st.core.exclusion();
+        let (gx, gy, conf) = st.core.locate(&st.resp, flat, ex, ey);
+        if let Decision::Report(out) = st.core.decide(gx, gy, conf, frame) {
+            return Ok(out);
         }
         // detection reliability per channel: 1 - min(second peak / first peak, 0.5)
+        let (cw, chh) = (st.core.cw, st.core.ch);
         for c in 0..k {
             st.det_rel[c] = detection_reliability(&st.spat[c], cw, chh, ex, ey);
         }
-        st.cx = (st.cx + dx).clamp(0.0, fw - 1.0);
-        st.cy = (st.cy + dy).clamp(0.0, fh - 1.0);
-        // scale
-        let (tw, th) = (st.target.0 * st.scale, st.target.1 * st.scale);
-        let ds = st.scale_filter.detect(frame, st.cx, st.cy, tw, th);
-        st.scale = (st.scale * ds).clamp(st.min_scale, st.max_scale);
+        st.core.rescale(frame);
         // training at the new position and scale
-        st.sample(frame);
+        st.core.sample(frame);
         st.segment(&p, false);
         st.features(p.features, cell);
         let lrn = st.learn(&p);
-        let lr = if uncertain {
-            p.filter_lr * p.uncertain_lr
-        } else {
-            p.filter_lr
-        };
+        let lr = p.filter_lr;
         for c in 0..k {
             for (h, &v) in st.filters[c].iter_mut().zip(&st.hm[c]) {
                 *h = *h * (1.0 - lr) + v * lr;
@@ -562,13 +457,7 @@ impl Tracker for Csrt {
             st.weights[c] = st.weights[c] * (1.0 - wl) + neww[c] * wl;
         }
         st.weights = normalise(std::mem::take(&mut st.weights), k);
-        let (tw, th) = (st.target.0 * st.scale, st.target.1 * st.scale);
-        st.scale_filter.train(frame, st.cx, st.cy, tw, th);
-        Ok(TrackOutput {
-            rect: st.target_rect(),
-            confidence: conf,
-            lost: uncertain,
-        })
+        Ok(st.core.finish(conf))
     }
 
     fn name(&self) -> &'static str {

@@ -6,29 +6,54 @@ use image::RgbImage;
 /// Number of HOG orientation channels (contrast-sensitive, 20 degrees each).
 pub(crate) const HOG_BINS: usize = 18;
 
-/// Bilinear sample of `frame` at (x, y) with borders replicated, values in 0..1.
-#[inline]
-fn bilinear(frame: &RgbImage, x: f32, y: f32) -> [f32; 3] {
-    let (fw, fh) = (frame.width() as i64, frame.height() as i64);
-    let xf = x.floor();
-    let yf = y.floor();
-    let ax = x - xf;
-    let ay = y - yf;
-    let x0 = (xf as i64).clamp(0, fw - 1) as u32;
-    let x1 = (xf as i64 + 1).clamp(0, fw - 1) as u32;
-    let y0 = (yf as i64).clamp(0, fh - 1) as u32;
-    let y1 = (yf as i64 + 1).clamp(0, fh - 1) as u32;
-    let p00 = frame.get_pixel(x0, y0).0;
-    let p10 = frame.get_pixel(x1, y0).0;
-    let p01 = frame.get_pixel(x0, y1).0;
-    let p11 = frame.get_pixel(x1, y1).0;
-    let mut o = [0.0f32; 3];
-    for c in 0..3 {
-        let top = p00[c] as f32 + ax * (p10[c] as f32 - p00[c] as f32);
-        let bot = p01[c] as f32 + ax * (p11[c] as f32 - p01[c] as f32);
-        o[c] = (top + ay * (bot - top)) * (1.0 / 255.0);
+/// Row-major RGB bytes of a frame with its size, for fast sampling.
+struct Pixels<'a> {
+    data: &'a [u8],
+    w: i32,
+    h: i32,
+}
+
+/// Floor of a float as an integer (no libm call).
+#[inline(always)]
+fn ifloor(v: f32) -> i32 {
+    let i = v as i32;
+    if (i as f32) > v {
+        i - 1
+    } else {
+        i
     }
-    o
+}
+
+impl Pixels<'_> {
+    /// Bilinear sample at (x, y) with borders replicated, values 0..255.
+    #[inline(always)]
+    fn bilinear(&self, x: f32, y: f32) -> [f32; 3] {
+        let xi = ifloor(x);
+        let yi = ifloor(y);
+        let ax = x - xi as f32;
+        let ay = y - yi as f32;
+        let x0 = xi.clamp(0, self.w - 1) as usize;
+        let x1 = (xi + 1).clamp(0, self.w - 1) as usize;
+        let y0 = yi.clamp(0, self.h - 1) as usize;
+        let y1 = (yi + 1).clamp(0, self.h - 1) as usize;
+        let stride = self.w as usize * 3;
+        let (r0, r1) = (y0 * stride, y1 * stride);
+        let (c0, c1) = (x0 * 3, x1 * 3);
+        let mut o = [0.0f32; 3];
+        if let (Some(p00), Some(p10), Some(p01), Some(p11)) = (
+            self.data.get(r0 + c0..r0 + c0 + 3),
+            self.data.get(r0 + c1..r0 + c1 + 3),
+            self.data.get(r1 + c0..r1 + c0 + 3),
+            self.data.get(r1 + c1..r1 + c1 + 3),
+        ) {
+            for c in 0..3 {
+                let top = p00[c] as f32 + ax * (p10[c] as f32 - p00[c] as f32);
+                let bot = p01[c] as f32 + ax * (p11[c] as f32 - p01[c] as f32);
+                o[c] = top + ay * (bot - top);
+            }
+        }
+        o
+    }
 }
 
 /// Samples the region of `src_w` x `src_h` pixels centred on (cx, cy) into an `out_w` x `out_h`
@@ -47,28 +72,36 @@ pub(crate) fn sample_rgb(
 ) {
     out.clear();
     out.reserve(out_w * out_h);
+    let px = Pixels {
+        data: frame.as_raw(),
+        w: frame.width() as i32,
+        h: frame.height() as i32,
+    };
     let sx = src_w / out_w as f32;
     let sy = src_h / out_h as f32;
     let x0 = cx - src_w * 0.5 - 0.5;
     let y0 = cy - src_h * 0.5 - 0.5;
     let multi = sx.max(sy) > 1.5;
+    const K: f32 = 1.0 / 255.0;
+    const K4: f32 = 0.25 / 255.0;
     for j in 0..out_h {
         let y = y0 + (j as f32 + 0.5) * sy;
         for i in 0..out_w {
             let x = x0 + (i as f32 + 0.5) * sx;
             if multi {
                 let (dx, dy) = (sx * 0.25, sy * 0.25);
-                let a = bilinear(frame, x - dx, y - dy);
-                let b = bilinear(frame, x + dx, y - dy);
-                let c = bilinear(frame, x - dx, y + dy);
-                let d = bilinear(frame, x + dx, y + dy);
+                let a = px.bilinear(x - dx, y - dy);
+                let b = px.bilinear(x + dx, y - dy);
+                let c = px.bilinear(x - dx, y + dy);
+                let d = px.bilinear(x + dx, y + dy);
                 out.push([
-                    0.25 * (a[0] + b[0] + c[0] + d[0]),
-                    0.25 * (a[1] + b[1] + c[1] + d[1]),
-                    0.25 * (a[2] + b[2] + c[2] + d[2]),
+                    K4 * (a[0] + b[0] + c[0] + d[0]),
+                    K4 * (a[1] + b[1] + c[1] + d[1]),
+                    K4 * (a[2] + b[2] + c[2] + d[2]),
                 ]);
             } else {
-                out.push(bilinear(frame, x, y));
+                let a = px.bilinear(x, y);
+                out.push([K * a[0], K * a[1], K * a[2]]);
             }
         }
     }
@@ -169,10 +202,14 @@ pub(crate) fn hog(
                 ang += 2.0 * std::f32::consts::PI;
             }
             let pos = ang * bin_scale - 0.5;
-            let pf = pos.floor();
-            let frac = pos - pf;
-            let b0 = (pf as i32).rem_euclid(HOG_BINS as i32) as usize;
-            let b1 = (b0 + 1) % HOG_BINS;
+            let pf = ifloor(pos);
+            let frac = pos - pf as f32;
+            let b0 = if pf < 0 {
+                HOG_BINS - 1
+            } else {
+                (pf as usize).min(HOG_BINS - 1)
+            };
+            let b1 = if b0 + 1 == HOG_BINS { 0 } else { b0 + 1 };
             let base = (cy * cw + x / cell) * HOG_BINS;
             s.hist[base + b0] += mag * (1.0 - frac);
             s.hist[base + b1] += mag * frac;

@@ -1,14 +1,10 @@
 //! KCF (Henriques et al., TPAMI 2015): kernelised correlation filter with a Gaussian kernel on
 //! HOG and intensity cells, with a DSST scale filter added for growing targets.
 
-use crate::common::{
-    check_frame, gaussian_labels, nice_size, patch_std, peak_subpixel, psr, validate_init, wrap,
-    LossJudge,
-};
-use crate::common::{near, Verdict};
-use crate::features::{extract, hann2, sample_rgb, FeatScratch, FeatureSet};
+use crate::common::{check_frame, gaussian_labels, Core, Decision, Policy, TemplateSpec};
+use crate::features::{extract, hann2, FeatScratch, FeatureSet};
 use crate::fft::Fft2;
-use crate::scale::{ScaleFilter, ScaleParams};
+use crate::scale::ScaleParams;
 use crate::{Rect, TrackError, TrackOutput, Tracker};
 use image::RgbImage;
 use rustfft::num_complex::Complex32;
@@ -34,9 +30,11 @@ pub struct KcfParams {
     pub learning_rate: f32,
     /// PSR below which the target is reported lost.
     pub psr_lost: f32,
-    /// The target is also reported lost when the PSR falls below this fraction of its
-    /// running mean over tracked frames.
+    /// A frame whose PSR falls below this fraction of its running mean is uncertain: nothing
+    /// is learned and the box is predicted.
     pub psr_relative_lost: f32,
+    /// Uncertain frames in a row after which the target is reported lost.
+    pub max_predicted_frames: u32,
     /// Feature channels.
     pub features: FeatureSet,
     /// Scale filter.
@@ -56,6 +54,7 @@ impl Default for KcfParams {
             learning_rate: 0.02,
             psr_lost: 5.0,
             psr_relative_lost: 0.6,
+            max_predicted_frames: 10,
             features: FeatureSet {
                 hog: true,
                 grey: true,
@@ -77,32 +76,17 @@ pub struct Kcf {
 }
 
 struct State {
-    frame_size: (u32, u32),
-    cx: f32,
-    cy: f32,
-    scale: f32,
-    judge: LossJudge,
-    min_scale: f32,
-    max_scale: f32,
-    target: (f32, f32),
-    template: (f32, f32),
-    ww: usize,
-    wh: usize,
-    cw: usize,
-    ch: usize,
-    ratio: f32,
+    core: Core,
     fft: Fft2,
     yf: Vec<Complex32>,
     window: Vec<f32>,
     model_x: Vec<Vec<Complex32>>,
     model_alpha: Vec<Complex32>,
-    rgb: Vec<[f32; 3]>,
     feat_s: FeatScratch,
     feats: Vec<Vec<f32>>,
     spec: Vec<Vec<Complex32>>,
     k: Vec<Complex32>,
     resp: Vec<f32>,
-    scale_filter: ScaleFilter,
     trained: bool,
 }
 
@@ -114,34 +98,14 @@ impl Kcf {
 }
 
 impl State {
-    fn rect(&self) -> Rect {
-        let (w, h) = (self.target.0 * self.scale, self.target.1 * self.scale);
-        Rect {
-            x: self.cx - w * 0.5,
-            y: self.cy - h * 0.5,
-            w,
-            h,
-        }
-    }
-
     /// Samples and transforms features at the current centre and scale; true if flat.
     fn features(&mut self, frame: &RgbImage, p: &KcfParams) -> bool {
-        sample_rgb(
-            frame,
-            self.cx,
-            self.cy,
-            self.template.0 * self.scale,
-            self.template.1 * self.scale,
-            self.ww,
-            self.wh,
-            &mut self.rgb,
-        );
-        let flat = patch_std(&self.rgb) < 1e-3;
+        let flat = self.core.sample(frame);
         extract(
-            &self.rgb,
-            self.ww,
-            self.wh,
-            p.cell,
+            &self.core.rgb,
+            self.core.ww,
+            self.core.wh,
+            self.core.cell,
             p.features,
             &self.window,
             &mut self.feat_s,
@@ -204,75 +168,54 @@ impl State {
 
 impl Tracker for Kcf {
     fn init(&mut self, frame: &RgbImage, rect: Rect) -> Result<(), TrackError> {
-        validate_init(frame, rect)?;
         let p = self.p;
-        let cell = p.cell.clamp(1, 16);
-        let p = KcfParams { cell, ..p };
-        let (tw, th) = (rect.w, rect.h);
-        let pad = p.padding.max(0.0) * (tw * th).sqrt();
-        let (pw, ph) = (tw + pad, th + pad);
-        let mut ratio = 1.0f32;
-        if pw * ph > p.template_size * p.template_size {
-            ratio = p.template_size / (pw * ph).sqrt();
-        }
-        if pw.min(ph) * ratio < p.min_template_side {
-            ratio = p.min_template_side / pw.min(ph);
-        }
-        let cw = nice_size(((pw * ratio) / cell as f32).round().max(4.0) as usize);
-        let chh = nice_size(((ph * ratio) / cell as f32).round().max(4.0) as usize);
-        let (ww, wh) = (cw * cell, chh * cell);
-        let sigma = ((tw * th).sqrt() * ratio / cell as f32 * p.output_sigma_factor).max(0.5);
+        let spec = TemplateSpec {
+            padding: p.padding,
+            template_size: p.template_size,
+            min_template_side: p.min_template_side,
+            cell: p.cell,
+            min_cells: 4,
+        };
+        let policy = Policy {
+            psr_lost: p.psr_lost,
+            psr_relative: p.psr_relative_lost,
+            max_predicted: p.max_predicted_frames,
+        };
+        let core = Core::new(frame, rect, spec, policy, p.scale)?;
+        let (cw, chh) = (core.cw, core.ch);
+        let sigma = ((rect.w * rect.h).sqrt() * core.ratio / core.cell as f32
+            * p.output_sigma_factor)
+            .max(0.5);
         let mut fft = Fft2::new(cw, chh);
         let mut yf: Vec<Complex32> = gaussian_labels(cw, chh, sigma)
             .into_iter()
             .map(|v| Complex32::new(v, 0.0))
             .collect();
         fft.forward(&mut yf);
-        let (fw, fh) = (frame.width() as f32, frame.height() as f32);
         let mut st = State {
-            frame_size: (frame.width(), frame.height()),
-            cx: rect.x + tw * 0.5,
-            cy: rect.y + th * 0.5,
-            scale: 1.0,
-            judge: LossJudge::new(p.psr_lost, p.psr_relative_lost),
-            min_scale: (4.0 / tw.min(th)).min(1.0),
-            max_scale: (fw / tw).min(fh / th).max(1.0) * 1.5,
-            target: (tw, th),
-            template: (ww as f32 / ratio, wh as f32 / ratio),
-            ww,
-            wh,
-            cw,
-            ch: chh,
-            ratio,
+            core,
             fft,
             yf,
             window: hann2(cw, chh),
             model_x: Vec::new(),
             model_alpha: Vec::new(),
-            rgb: Vec::new(),
             feat_s: FeatScratch::default(),
             feats: Vec::new(),
             spec: Vec::new(),
             k: Vec::new(),
             resp: Vec::new(),
-            scale_filter: ScaleFilter::new(p.scale, tw, th),
             trained: false,
         };
         st.features(frame, &p);
         st.train(&p);
-        st.scale_filter.train(frame, st.cx, st.cy, tw, th);
         self.st = Some(st);
         Ok(())
     }
 
     fn update(&mut self, frame: &RgbImage) -> Result<TrackOutput, TrackError> {
         let p = self.p;
-        let p = KcfParams {
-            cell: p.cell.clamp(1, 16),
-            ..p
-        };
         let st = self.st.as_mut().ok_or(TrackError::NotInitialised)?;
-        check_frame(frame, st.frame_size)?;
+        check_frame(frame, st.core.frame_size)?;
         let flat = st.features(frame, &p);
         let model = std::mem::take(&mut st.model_x);
         st.kernel(&model, p.kernel_sigma);
@@ -283,55 +226,15 @@ impl Tracker for Kcf {
         st.fft.inverse(&mut st.k);
         st.resp.clear();
         st.resp.extend(st.k.iter().map(|v| v.re));
-        let (cw, chh) = (st.cw, st.ch);
-        let (fx, fy, px, py, peak) = peak_subpixel(&st.resp, cw, chh);
-        let ex = ((st.target.0 * st.ratio / p.cell as f32) * 0.5)
-            .ceil()
-            .max(2.0) as usize;
-        let ey = ((st.target.1 * st.ratio / p.cell as f32) * 0.5)
-            .ceil()
-            .max(2.0) as usize;
-        let conf = if flat || !peak.is_finite() || peak <= 0.0 {
-            0.0
-        } else {
-            psr(&st.resp, cw, chh, px, py, ex.min(cw / 3), ey.min(chh / 3))
-        };
-        let verdict = st.judge.judge(conf);
-        if verdict == Verdict::Lost {
-            return Ok(TrackOutput {
-                rect: st.rect(),
-                confidence: conf,
-                lost: true,
-            });
+        let (ex, ey) = st.core.exclusion();
+        let (gx, gy, conf) = st.core.locate(&st.resp, flat, ex, ey);
+        if let Decision::Report(out) = st.core.decide(gx, gy, conf, frame) {
+            return Ok(out);
         }
-        let step = p.cell as f32 / st.ratio * st.scale;
-        let (dx, dy) = (wrap(fx, cw) * step, wrap(fy, chh) * step);
-        let (fw, fh) = (frame.width() as f32, frame.height() as f32);
-        let (tw, th) = (st.target.0 * st.scale, st.target.1 * st.scale);
-        if verdict == Verdict::Uncertain {
-            if near(dx, dy, tw, th) {
-                st.cx = (st.cx + dx).clamp(0.0, fw - 1.0);
-                st.cy = (st.cy + dy).clamp(0.0, fh - 1.0);
-            }
-            return Ok(TrackOutput {
-                rect: st.rect(),
-                confidence: conf,
-                lost: true,
-            });
-        }
-        st.cx = (st.cx + dx).clamp(0.0, fw - 1.0);
-        st.cy = (st.cy + dy).clamp(0.0, fh - 1.0);
-        let ds = st.scale_filter.detect(frame, st.cx, st.cy, tw, th);
-        st.scale = (st.scale * ds).clamp(st.min_scale, st.max_scale);
+        st.core.rescale(frame);
         st.features(frame, &p);
         st.train(&p);
-        let (tw, th) = (st.target.0 * st.scale, st.target.1 * st.scale);
-        st.scale_filter.train(frame, st.cx, st.cy, tw, th);
-        Ok(TrackOutput {
-            rect: st.rect(),
-            confidence: conf,
-            lost: false,
-        })
+        Ok(st.core.finish(conf))
     }
 
     fn name(&self) -> &'static str {

@@ -2,14 +2,10 @@
 //! with a DSST scale filter added so growing targets are followed. Cheap: one forward and one
 //! inverse FFT of a small patch per frame, plus the scale pyramid.
 
-use crate::common::{
-    check_frame, gaussian_labels, nice_size, patch_std, peak_subpixel, psr, validate_init, wrap,
-    LossJudge,
-};
-use crate::common::{near, Verdict};
-use crate::features::{hann2, luma, sample_rgb};
+use crate::common::{check_frame, gaussian_labels, Core, Decision, Policy, TemplateSpec};
+use crate::features::{hann2, luma};
 use crate::fft::Fft2;
-use crate::scale::{ScaleFilter, ScaleParams};
+use crate::scale::ScaleParams;
 use crate::{Rect, TrackError, TrackOutput, Tracker};
 use image::RgbImage;
 use rustfft::num_complex::Complex32;
@@ -31,9 +27,11 @@ pub struct MosseParams {
     pub lambda: f32,
     /// PSR below which the target is reported lost.
     pub psr_lost: f32,
-    /// The target is also reported lost when the PSR falls below this fraction of its
-    /// running mean over tracked frames.
+    /// A frame whose PSR falls below this fraction of its running mean is uncertain: nothing
+    /// is learned and the box is predicted.
     pub psr_relative_lost: f32,
+    /// Uncertain frames in a row after which the target is reported lost.
+    pub max_predicted_frames: u32,
     /// Scale filter.
     pub scale: ScaleParams,
 }
@@ -49,6 +47,7 @@ impl Default for MosseParams {
             lambda: 0.01,
             psr_lost: 6.0,
             psr_relative_lost: 0.6,
+            max_predicted_frames: 10,
             scale: ScaleParams {
                 scales: 17,
                 step: 1.03,
@@ -65,27 +64,14 @@ pub struct Mosse {
 }
 
 struct State {
-    frame_size: (u32, u32),
-    cx: f32,
-    cy: f32,
-    scale: f32,
-    judge: LossJudge,
-    min_scale: f32,
-    max_scale: f32,
-    target: (f32, f32),
-    template: (f32, f32),
-    ww: usize,
-    wh: usize,
-    ratio: f32,
+    core: Core,
     fft: Fft2,
     gf: Vec<Complex32>,
     window: Vec<f32>,
     a: Vec<Complex32>,
     b: Vec<f32>,
-    rgb: Vec<[f32; 3]>,
     f: Vec<Complex32>,
     resp: Vec<f32>,
-    scale_filter: ScaleFilter,
 }
 
 impl Mosse {
@@ -97,22 +83,12 @@ impl Mosse {
 
 impl State {
     fn sample(&mut self, frame: &RgbImage) -> bool {
-        sample_rgb(
-            frame,
-            self.cx,
-            self.cy,
-            self.template.0 * self.scale,
-            self.template.1 * self.scale,
-            self.ww,
-            self.wh,
-            &mut self.rgb,
-        );
-        let flat = patch_std(&self.rgb) < 1e-3;
-        let n = self.ww * self.wh;
+        let flat = self.core.sample(frame);
+        let n = self.core.ww * self.core.wh;
         let mut s = 0.0;
         let mut s2 = 0.0;
         self.f.clear();
-        for px in &self.rgb {
+        for px in &self.core.rgb {
             let v = (1.0 + 255.0 * luma(px)).ln();
             s += v;
             s2 += v * v;
@@ -135,34 +111,25 @@ impl State {
             self.b[i] = self.b[i] * (1.0 - lr) + b * lr;
         }
     }
-
-    fn rect(&self) -> Rect {
-        let (w, h) = (self.target.0 * self.scale, self.target.1 * self.scale);
-        Rect {
-            x: self.cx - w * 0.5,
-            y: self.cy - h * 0.5,
-            w,
-            h,
-        }
-    }
 }
 
 impl Tracker for Mosse {
     fn init(&mut self, frame: &RgbImage, rect: Rect) -> Result<(), TrackError> {
-        validate_init(frame, rect)?;
         let p = self.p;
-        let (tw, th) = (rect.w, rect.h);
-        let pad = p.padding.max(0.0) * (tw * th).sqrt();
-        let (pw, ph) = (tw + pad, th + pad);
-        let mut ratio = 1.0f32;
-        if pw * ph > p.template_size * p.template_size {
-            ratio = p.template_size / (pw * ph).sqrt();
-        }
-        if pw.min(ph) * ratio < p.min_template_side {
-            ratio = p.min_template_side / pw.min(ph);
-        }
-        let ww = nice_size((pw * ratio).round().max(8.0) as usize);
-        let wh = nice_size((ph * ratio).round().max(8.0) as usize);
+        let spec = TemplateSpec {
+            padding: p.padding,
+            template_size: p.template_size,
+            min_template_side: p.min_template_side,
+            cell: 1,
+            min_cells: 8,
+        };
+        let policy = Policy {
+            psr_lost: p.psr_lost,
+            psr_relative: p.psr_relative_lost,
+            max_predicted: p.max_predicted_frames,
+        };
+        let core = Core::new(frame, rect, spec, policy, p.scale)?;
+        let (ww, wh) = (core.ww, core.wh);
         let mut fft = Fft2::new(ww, wh);
         let mut gf: Vec<Complex32> = gaussian_labels(ww, wh, p.sigma)
             .into_iter()
@@ -170,33 +137,18 @@ impl Tracker for Mosse {
             .collect();
         fft.forward(&mut gf);
         let n = ww * wh;
-        let (fw, fh) = (frame.width() as f32, frame.height() as f32);
         let mut st = State {
-            frame_size: (frame.width(), frame.height()),
-            cx: rect.x + tw * 0.5,
-            cy: rect.y + th * 0.5,
-            scale: 1.0,
-            judge: LossJudge::new(p.psr_lost, p.psr_relative_lost),
-            min_scale: (4.0 / tw.min(th)).min(1.0),
-            max_scale: (fw / tw).min(fh / th).max(1.0) * 1.5,
-            target: (tw, th),
-            template: (ww as f32 / ratio, wh as f32 / ratio),
-            ww,
-            wh,
-            ratio,
+            core,
             fft,
             gf,
             window: hann2(ww, wh),
             a: vec![Complex32::new(0.0, 0.0); n],
             b: vec![0.0; n],
-            rgb: Vec::new(),
             f: Vec::new(),
             resp: vec![0.0; n],
-            scale_filter: ScaleFilter::new(p.scale, tw, th),
         };
         st.sample(frame);
         st.train(1.0);
-        st.scale_filter.train(frame, st.cx, st.cy, tw, th);
         self.st = Some(st);
         Ok(())
     }
@@ -204,7 +156,7 @@ impl Tracker for Mosse {
     fn update(&mut self, frame: &RgbImage) -> Result<TrackOutput, TrackError> {
         let p = self.p;
         let st = self.st.as_mut().ok_or(TrackError::NotInitialised)?;
-        check_frame(frame, st.frame_size)?;
+        check_frame(frame, st.core.frame_size)?;
         let flat = st.sample(frame);
         for i in 0..st.f.len() {
             st.f[i] = st.f[i] * st.a[i] / (st.b[i] + p.lambda);
@@ -213,49 +165,14 @@ impl Tracker for Mosse {
         for (r, v) in st.resp.iter_mut().zip(&st.f) {
             *r = v.re;
         }
-        let (ww, wh) = (st.ww, st.wh);
-        let (fx, fy, px, py, peak) = peak_subpixel(&st.resp, ww, wh);
-        let conf = if flat || !peak.is_finite() || peak <= 0.0 {
-            0.0
-        } else {
-            psr(&st.resp, ww, wh, px, py, 5, 5)
-        };
-        let verdict = st.judge.judge(conf);
-        if verdict == Verdict::Lost {
-            return Ok(TrackOutput {
-                rect: st.rect(),
-                confidence: conf,
-                lost: true,
-            });
+        let (gx, gy, conf) = st.core.locate(&st.resp, flat, 5, 5);
+        if let Decision::Report(out) = st.core.decide(gx, gy, conf, frame) {
+            return Ok(out);
         }
-        let step = st.scale / st.ratio;
-        let (dx, dy) = (wrap(fx, ww) * step, wrap(fy, wh) * step);
-        let (fw, fh) = (frame.width() as f32, frame.height() as f32);
-        let (tw, th) = (st.target.0 * st.scale, st.target.1 * st.scale);
-        if verdict == Verdict::Uncertain {
-            if near(dx, dy, tw, th) {
-                st.cx = (st.cx + dx).clamp(0.0, fw - 1.0);
-                st.cy = (st.cy + dy).clamp(0.0, fh - 1.0);
-            }
-            return Ok(TrackOutput {
-                rect: st.rect(),
-                confidence: conf,
-                lost: true,
-            });
-        }
-        st.cx = (st.cx + dx).clamp(0.0, fw - 1.0);
-        st.cy = (st.cy + dy).clamp(0.0, fh - 1.0);
-        let ds = st.scale_filter.detect(frame, st.cx, st.cy, tw, th);
-        st.scale = (st.scale * ds).clamp(st.min_scale, st.max_scale);
+        st.core.rescale(frame);
         st.sample(frame);
         st.train(p.learning_rate);
-        let (tw, th) = (st.target.0 * st.scale, st.target.1 * st.scale);
-        st.scale_filter.train(frame, st.cx, st.cy, tw, th);
-        Ok(TrackOutput {
-            rect: st.rect(),
-            confidence: conf,
-            lost: false,
-        })
+        Ok(st.core.finish(conf))
     }
 
     fn name(&self) -> &'static str {

@@ -157,6 +157,13 @@ impl ScaleFilter {
             return;
         }
         self.extract(frame, cx, cy, tw, th);
+        let ysf = std::mem::take(&mut self.ysf);
+        self.learn(&ysf);
+        self.ysf = ysf;
+    }
+
+    /// Learns the samples in `self.samples` with the (transformed) desired response `y`.
+    fn learn(&mut self, y: &[Complex32]) {
         let n = self.factors.len();
         let lr = if self.trained {
             self.p.learning_rate
@@ -167,7 +174,7 @@ impl ScaleFilter {
         for d in 0..self.dim {
             for s in 0..n {
                 let f = self.samples[d * n + s];
-                let a = self.ysf[s] * f.conj();
+                let a = y[s] * f.conj();
                 let i = d * n + s;
                 self.num[i] = self.num[i] * (1.0 - lr) + a * lr;
                 den[s] += f.norm_sqr();
@@ -179,12 +186,36 @@ impl ScaleFilter {
         self.trained = true;
     }
 
-    /// The scale change (ratio) of the target of `tw` x `th` px around (cx, cy).
-    pub fn detect(&mut self, frame: &RgbImage, cx: f32, cy: f32, tw: f32, th: f32) -> f32 {
-        if !self.p.enabled || !self.trained {
+    /// The scale change (ratio) of the target of `tw` x `th` px around (cx, cy); then the
+    /// model learns the same samples, with the desired response centred on the scale found
+    /// (one pyramid per frame instead of a second one at the new scale).
+    pub fn update(&mut self, frame: &RgbImage, cx: f32, cy: f32, tw: f32, th: f32) -> f32 {
+        if !self.p.enabled {
+            return 1.0;
+        }
+        if !self.trained {
+            self.train(frame, cx, cy, tw, th);
             return 1.0;
         }
         self.extract(frame, cx, cy, tw, th);
+        let best = self.respond();
+        let n = self.factors.len();
+        let mid = (n / 2) as f32;
+        let sigma = (n as f32).sqrt() * self.p.sigma_factor;
+        let mut y: Vec<Complex32> = (0..n)
+            .map(|i| {
+                let d = i as f32 - best;
+                Complex32::new((-0.5 * d * d / (sigma * sigma)).exp(), 0.0)
+            })
+            .collect();
+        self.fwd.process_with_scratch(&mut y, &mut self.scratch);
+        self.learn(&y);
+        self.p.step.powf(mid - best)
+    }
+
+    /// The (sub-step) index of the best scale for the samples in `self.samples`; the middle
+    /// one when the response is not finite.
+    fn respond(&mut self) -> f32 {
         let n = self.factors.len();
         for v in self.resp.iter_mut() {
             *v = Complex32::new(0.0, 0.0);
@@ -208,7 +239,7 @@ impl ScaleFilter {
             }
         }
         if !bv.is_finite() {
-            return 1.0;
+            return (n / 2) as f32;
         }
         let mut off = 0.0;
         if best > 0 && best + 1 < n {
@@ -218,7 +249,6 @@ impl ScaleFilter {
                 off = (0.5 * (l - r) / d).clamp(-0.5, 0.5);
             }
         }
-        let mid = (n / 2) as f32;
-        self.p.step.powf(mid - (best as f32 + off))
+        best as f32 + off
     }
 }

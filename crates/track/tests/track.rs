@@ -139,7 +139,7 @@ fn thin_small_box_is_followed() {
 }
 
 #[test]
-fn loss_is_reported_on_black_saturated_and_noise_frames() {
+fn loss_is_reported_on_black_saturated_and_sustained_noise_frames() {
     for kind in [TrackerKind::Csrt, TrackerKind::Kcf, TrackerKind::Mosse] {
         let mut tr = create(kind);
         let mut t = Rect {
@@ -161,7 +161,7 @@ fn loss_is_reported_on_black_saturated_and_noise_frames() {
             let v = (hash(x as i64, y as i64, 99) * 255.0) as u8;
             Rgb([v, v, v])
         });
-        for (name, f) in [("black", &black), ("saturated", &white), ("noise", &noisy)] {
+        for (name, f) in [("black", &black), ("saturated", &white)] {
             let out = tr.update(f).unwrap();
             assert!(
                 out.lost,
@@ -171,8 +171,23 @@ fn loss_is_reported_on_black_saturated_and_noise_frames() {
             );
             assert!(out.confidence.is_finite() && out.rect.x.is_finite() && out.rect.w.is_finite());
         }
-        // the target comes back: tracking resumes at the same place
-        let back = tr.update(&f0).unwrap();
+        // an unrelated (noise) frame is a low-confidence frame: bridged briefly, reported lost
+        // when it lasts, without moving the box to a finite-but-wrong place
+        let mut lost = false;
+        for _ in 0..12 {
+            let out = tr.update(&noisy).unwrap();
+            assert!(out.confidence.is_finite() && out.rect.x.is_finite() && out.rect.w.is_finite());
+            lost |= out.lost;
+        }
+        assert!(lost, "{} not lost on 12 noise frames", tr.name());
+        // the target comes back: tracking resumes at the same place within a few frames
+        let mut back = tr.update(&f0).unwrap();
+        for _ in 0..2 {
+            if !back.lost {
+                break;
+            }
+            back = tr.update(&f0).unwrap();
+        }
         assert!(!back.lost, "{} did not re-acquire", tr.name());
         assert!(centre_err(back.rect, t) < 2.0);
     }
@@ -212,5 +227,142 @@ fn bad_input_gives_errors() {
             tr.update(&small),
             Err(TrackError::FrameSize { got_w: 100, .. })
         ));
+    }
+}
+
+/// `frame` with a flat grey occluder over `occ` drawn on top.
+fn occluded(w: u32, h: u32, t: Rect, occ: Rect) -> RgbImage {
+    let mut f = frame(w, h, t);
+    for y in 0..h {
+        for x in 0..w {
+            let (xf, yf) = (x as f32, y as f32);
+            if xf >= occ.x && xf < occ.x + occ.w && yf >= occ.y && yf < occ.y + occ.h {
+                let n = noise(xf, yf, 5.0, 11);
+                let g = (60.0 + 80.0 * n) as u8;
+                f.put_pixel(x, y, Rgb([g, g / 2 + 50, 160]));
+            }
+        }
+    }
+    f
+}
+
+#[test]
+fn short_partial_occlusion_is_bridged_without_reporting_loss() {
+    for kind in [TrackerKind::Csrt, TrackerKind::Kcf, TrackerKind::Mosse] {
+        let mut tr = create(kind);
+        let mut t = Rect {
+            x: 40.0,
+            y: 60.0,
+            w: 40.0,
+            h: 30.0,
+        };
+        tr.init(&frame(240, 180, t), t).unwrap();
+        for i in 0..24 {
+            t.x += 2.0;
+            // frames 8..14: an occluder covers the left 40-50 % of the target
+            let f = if (8..14).contains(&i) {
+                let occ = Rect {
+                    x: t.x - 10.0,
+                    y: t.y - 8.0,
+                    w: 10.0 + t.w * (0.4 + 0.02 * (i - 8) as f32),
+                    h: t.h + 16.0,
+                };
+                occluded(240, 180, t, occ)
+            } else {
+                frame(240, 180, t)
+            };
+            let out = tr.update(&f).unwrap();
+            assert!(!out.lost, "{} reported lost at frame {i}", tr.name());
+            let e = centre_err(out.rect, t);
+            assert!(e < 8.0, "{} off by {e} px at frame {i}", tr.name());
+        }
+        let out = tr.update(&frame(240, 180, t)).unwrap();
+        assert!(
+            out.rect.iou(&t) > 0.6,
+            "{} iou {}",
+            tr.name(),
+            out.rect.iou(&t)
+        );
+    }
+}
+
+#[test]
+fn sustained_disappearance_is_reported_lost_and_box_is_kept_finite() {
+    for kind in [TrackerKind::Csrt, TrackerKind::Kcf, TrackerKind::Mosse] {
+        let mut tr = create(kind);
+        let mut t = Rect {
+            x: 60.0,
+            y: 50.0,
+            w: 32.0,
+            h: 24.0,
+        };
+        tr.init(&frame(200, 160, t), t).unwrap();
+        for _ in 0..8 {
+            t.x += 2.0;
+            assert!(!tr.update(&frame(200, 160, t)).unwrap().lost);
+        }
+        // the target is gone: the background alone, for 30 frames
+        let gone = Rect { x: -500.0, ..t };
+        let mut lost_at = None;
+        for i in 0..30 {
+            let out = tr.update(&frame(200, 160, gone)).unwrap();
+            assert!(out.rect.x.is_finite() && out.rect.w > 0.0);
+            if out.lost && lost_at.is_none() {
+                lost_at = Some(i);
+            }
+            if let Some(l) = lost_at {
+                // once lost for good, it stays lost while the target is away
+                assert!(out.lost || i <= l, "{} un-lost at {i}", tr.name());
+            }
+        }
+        assert!(lost_at.is_some(), "{} never reported the loss", tr.name());
+    }
+}
+
+/// The monitor's pattern: init on a detected far runway (a 10x40 px strip), then update
+/// each frame while it grows 5 % a frame and drifts. KCF is left out: its scale filter lags
+/// this growth (mean IoU about 0.3; docs/track.md).
+#[test]
+fn thin_strip_growing_five_percent_a_frame_is_followed() {
+    for kind in [TrackerKind::Csrt, TrackerKind::Mosse] {
+        for (w0, h0) in [(10.0f32, 40.0f32), (40.0, 10.0)] {
+            let mut tr = create(kind);
+            let (mut cx, mut cy) = (150.0f32, 110.0f32);
+            let mk = |cx: f32, cy: f32, s: f32| Rect {
+                x: cx - 0.5 * w0 * s,
+                y: cy - 0.5 * h0 * s,
+                w: w0 * s,
+                h: h0 * s,
+            };
+            let mut t = mk(cx, cy, 1.0);
+            tr.init(&frame(320, 240, t), t).unwrap();
+            let mut s = 1.0f32;
+            let mut ious = Vec::new();
+            for i in 0..20 {
+                s *= 1.05;
+                cx += 1.0;
+                cy += 0.5;
+                t = mk(cx, cy, s);
+                let out = tr.update(&frame(320, 240, t)).unwrap();
+                assert!(!out.lost, "{} {w0}x{h0} lost at frame {i}", tr.name());
+                assert!(
+                    centre_err(out.rect, t) < 0.25 * t.w.max(t.h),
+                    "{} {w0}x{h0} off by {} px at frame {i}",
+                    tr.name(),
+                    centre_err(out.rect, t)
+                );
+                ious.push(out.rect.iou(&t));
+            }
+            let mean = ious.iter().sum::<f32>() / ious.len() as f32;
+            assert!(mean > 0.45, "{} {w0}x{h0} mean iou {mean}", tr.name());
+            // the box grew with the strip (7x in area over 20 frames; the scale filter lags
+            // such fast growth, the monitor's detections re-seed it)
+            let last = tr.update(&frame(320, 240, t)).unwrap().rect;
+            assert!(
+                last.w * last.h > 1.5 * w0 * h0,
+                "{} {w0}x{h0} did not grow",
+                tr.name()
+            );
+        }
     }
 }
