@@ -34,7 +34,7 @@ impl Default for ScaleParams {
             step: 1.02,
             sigma_factor: 0.25,
             learning_rate: 0.025,
-            model_area: 1024.0,
+            model_area: 512.0,
             lambda: 0.01,
         }
     }
