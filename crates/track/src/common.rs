@@ -200,11 +200,11 @@ pub(crate) fn gaussian_labels(w: usize, h: usize, sigma: f32) -> Vec<f32> {
 pub(crate) enum Verdict {
     /// Confident: move, rescale and learn.
     Tracked,
-    /// A sudden drop against the running mean (occlusion, blur, distractor): reported lost,
-    /// the box follows the peak only if it is near, the model is not updated.
+    /// A drop against the running mean (occlusion, blur, distractor): nothing is learned,
+    /// the box follows the peak only if it is near (see [`Core::decide`]).
     Uncertain,
-    /// Below the absolute floor (flat, black, saturated or unrelated frame): reported lost and
-    /// the box is held.
+    /// Below the absolute floor (unrelated frame; zero for a flat one): nothing is learned,
+    /// the box keeps its recent motion (see [`Core::decide`]).
     Lost,
 }
 

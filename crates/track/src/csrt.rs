@@ -53,7 +53,7 @@ pub struct CsrtParams {
     /// A frame whose PSR falls below this fraction of its running mean is uncertain: nothing
     /// is learned (filters, channel weights, colour models, scale), the box is predicted.
     pub psr_relative_lost: f32,
-    /// Uncertain frames in a row after which the target is reported lost; until then the
+    /// Low-confidence frames in a row after which the target is reported lost; until then the
     /// predicted box is reported with `lost = false` (a short partial occlusion).
     pub max_predicted_frames: u32,
     /// Feature channels.

@@ -33,7 +33,7 @@ pub struct KcfParams {
     /// A frame whose PSR falls below this fraction of its running mean is uncertain: nothing
     /// is learned and the box is predicted.
     pub psr_relative_lost: f32,
-    /// Uncertain frames in a row after which the target is reported lost.
+    /// Low-confidence frames in a row after which the target is reported lost.
     pub max_predicted_frames: u32,
     /// Feature channels.
     pub features: FeatureSet,

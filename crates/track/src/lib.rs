@@ -2,8 +2,10 @@
 //!
 //! `create(TrackerKind::Csrt)` gives a boxed [`Tracker`]; `init` it on the first frame with the
 //! target box, then `update` it frame by frame. Each update reports the box, a confidence
-//! (peak-to-sidelobe ratio of the correlation response) and whether the target is judged lost;
-//! while lost, the box stays where it was last seen and the model is not updated.
+//! (peak-to-sidelobe ratio of the correlation response) and whether the target is judged lost.
+//! Only confident frames update the model; a short run of low-confidence frames (a partial
+//! occlusion) is bridged by predicting the box, and the target is reported lost only when low
+//! confidence lasts (or at once on a flat, black or saturated patch).
 
 // Index loops are the clearest form for the numerical kernels here.
 #![allow(clippy::needless_range_loop)]
