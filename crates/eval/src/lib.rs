@@ -20,8 +20,8 @@ use std::path::{Path, PathBuf};
 use glidepath_io::{read_results, read_truth, scenario_info_for_dir, IoError};
 
 pub use metrics::{
-    bin_of, evaluate, iou, label_rank, percentile_nearest_rank, summarize_labels, Bin, BinReport,
-    Counts, FinalDecision, LabelSummary, ScenarioReport, BINS, LOCATED_IOU,
+    bin_of, evaluate, iou, label_rank, percentile_nearest_rank, pose_report, summarize_labels, Bin,
+    BinReport, Counts, FinalDecision, LabelSummary, PoseReport, ScenarioReport, BINS, LOCATED_IOU,
 };
 pub use plot::plot_accuracy;
 pub use render::{frame_ranges, pct, render_json, render_markdown, render_table, EvalSummary};

@@ -189,6 +189,55 @@ pub struct ScenarioReport {
     pub extra_frames: Vec<u64>,
     /// The final decision; `None` when the truth has no frames.
     pub final_decision: Option<FinalDecision>,
+    /// Errors of the vision-only pose columns against the truth, when the
+    /// results carry a pose on at least one frame with known distance.
+    pub pose: Option<PoseReport>,
+}
+
+/// How far the vision-only pose (`pose_*` columns) is from the truth.
+///
+/// The truth has the Haversine distance to the landing point and the lateral
+/// offset; the pose's horizontal range is `sqrt(along² + lateral²)`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PoseReport {
+    /// Frames with both a pose and a known truth distance.
+    pub frames: usize,
+    /// Median |lateral − truth lateral|, metres.
+    pub lateral_err_median_m: f64,
+    /// 90th percentile (nearest rank) of the lateral error, metres.
+    pub lateral_err_p90_m: f64,
+    /// Median |range − truth distance|, metres.
+    pub range_err_median_m: f64,
+    /// Median |range − truth distance| / truth distance.
+    pub range_err_median_rel: f64,
+    /// 90th percentile of the relative range error.
+    pub range_err_p90_rel: f64,
+}
+
+/// The pose errors over frames with a pose and a known (> 1 m) truth distance.
+pub fn pose_report(truth: &[TruthRow], results: &[ResultRow]) -> Option<PoseReport> {
+    let by_frame: HashMap<u64, &ResultRow> = results.iter().map(|r| (r.frame, r)).collect();
+    let (mut lat, mut range, mut rel) = (Vec::new(), Vec::new(), Vec::new());
+    for t in truth {
+        let Some(p) = by_frame.get(&t.frame).and_then(|r| r.pose) else {
+            continue;
+        };
+        if !(t.distance_m > 1.0 && t.lateral_m.is_finite()) {
+            continue;
+        }
+        let r = p.along_m.hypot(p.lateral_m);
+        lat.push((p.lateral_m - t.lateral_m).abs());
+        range.push((r - t.distance_m).abs());
+        rel.push((r - t.distance_m).abs() / t.distance_m);
+    }
+    Some(PoseReport {
+        frames: lat.len(),
+        lateral_err_median_m: percentile_nearest_rank(&lat, 50.0)?,
+        lateral_err_p90_m: percentile_nearest_rank(&lat, 90.0)?,
+        range_err_median_m: percentile_nearest_rank(&range, 50.0)?,
+        range_err_median_rel: percentile_nearest_rank(&rel, 50.0)?,
+        range_err_p90_rel: percentile_nearest_rank(&rel, 90.0)?,
+    })
 }
 
 /// Nearest-rank percentile `p` in (0, 100] of the values (`None` if empty).
@@ -311,6 +360,7 @@ pub fn evaluate(
         missing_frames: missing,
         extra_frames: extra,
         final_decision,
+        pose: pose_report(truth, results),
     }
 }
 

@@ -191,6 +191,38 @@ fn scenario_rows(reports: &[ScenarioReport]) -> (Vec<String>, Vec<Vec<String>>) 
     (header, rows)
 }
 
+/// The vision-only pose errors, one row per scenario that has a pose.
+fn pose_rows(reports: &[ScenarioReport]) -> Option<(Vec<String>, Vec<Vec<String>>)> {
+    let header: Vec<String> = [
+        "scenario",
+        "frames with pose",
+        "lateral err median m",
+        "lateral err p90 m",
+        "range err median m",
+        "range err median",
+        "range err p90",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let rows: Vec<Vec<String>> = reports
+        .iter()
+        .filter_map(|r| {
+            let p = r.pose.as_ref()?;
+            Some(vec![
+                r.name.clone(),
+                p.frames.to_string(),
+                format!("{:.1}", p.lateral_err_median_m),
+                format!("{:.1}", p.lateral_err_p90_m),
+                format!("{:.1}", p.range_err_median_m),
+                pct(Some(p.range_err_median_rel)),
+                pct(Some(p.range_err_p90_rel)),
+            ])
+        })
+        .collect();
+    (!rows.is_empty()).then_some((header, rows))
+}
+
 fn notes(reports: &[ScenarioReport]) -> Vec<String> {
     let mut out = Vec::new();
     for r in reports {
@@ -237,6 +269,10 @@ pub fn render_table(reports: &[ScenarioReport]) -> String {
     out.push_str("\nPer scenario\n\n");
     let (h, rows) = scenario_rows(reports);
     out.push_str(&text_table(&h, &rows));
+    if let Some((h, rows)) = pose_rows(reports) {
+        out.push_str("\nVision-only pose against the truth (frames with a detected polygon)\n\n");
+        out.push_str(&text_table(&h, &rows));
+    }
     let n = notes(reports);
     if !n.is_empty() {
         out.push('\n');
@@ -276,6 +312,10 @@ pub fn render_markdown(reports: &[ScenarioReport]) -> String {
         })
         .collect();
     out.push_str(&md_table(&h, &rows));
+    if let Some((h, rows)) = pose_rows(reports) {
+        out.push_str("\n### Vision-only pose against the truth\n\n");
+        out.push_str(&md_table(&h, &rows));
+    }
     let n = notes(reports);
     if !n.is_empty() {
         out.push('\n');

@@ -2,7 +2,7 @@
 //! Small hand-made truth/results with answers worked out by hand.
 
 use glidepath_eval::*;
-use glidepath_io::{Decision, ResultRow, Source, TruthRow};
+use glidepath_io::{Decision, PoseEstimate, ResultRow, Source, TruthRow};
 
 fn t(frame: u64, d: f64, bbox: Option<[f64; 4]>, on_track: bool) -> TruthRow {
     TruthRow {
@@ -33,6 +33,7 @@ fn r(frame: u64, bbox: Option<[f64; 4]>, ms: f64, decision: Decision) -> ResultR
         corners: None,
         reference: None,
         inliers: None,
+        pose: None,
     }
 }
 
@@ -326,4 +327,48 @@ fn plot_writes_a_readable_png() {
     );
     // An unwritable path is an error, not a panic.
     assert!(plot_accuracy(&d.path().join("no/such/dir/x.png"), &[]).is_err());
+}
+
+#[test]
+fn pose_errors_against_the_truth() {
+    // Truth: 1000 m and 500 m out, 10 m left; a frame at unknown distance is skipped.
+    let mut truth = vec![
+        t(0, 1000.0, Some(BOX), true),
+        t(1, 500.0, Some(BOX), true),
+        t(2, -1.0, Some(BOX), true),
+        t(3, 800.0, Some(BOX), true),
+    ];
+    for x in truth.iter_mut() {
+        x.lateral_m = 10.0;
+    }
+    let pose = |along: f64, lateral: f64| PoseEstimate {
+        along_m: along,
+        lateral_m: lateral,
+        height_m: 30.0,
+        glide_deviation_deg: 0.0,
+    };
+    let mut results: Vec<ResultRow> = (0..4)
+        .map(|f| r(f, Some(BOX), 1.0, Decision::Land))
+        .collect();
+    // Range sqrt(along² + lateral²): 0: 1100 m (10 %), 1: 490 m (2 %, lateral 4 m off).
+    results[0].pose = Some(pose((1100.0f64.powi(2) - 100.0).sqrt(), 10.0));
+    results[1].pose = Some(pose((490.0f64.powi(2) - 196.0).sqrt(), 14.0));
+    results[2].pose = Some(pose(100.0, 10.0));
+    // Frame 3 has no pose.
+    let rep = evaluate(&truth, &results, "s", "clear");
+    let p = rep.pose.clone().unwrap();
+    assert_eq!(p.frames, 2);
+    assert!((p.lateral_err_median_m - 0.0).abs() < 1e-9, "{p:?}");
+    assert!((p.lateral_err_p90_m - 4.0).abs() < 1e-9, "{p:?}");
+    assert!((p.range_err_median_m - 10.0).abs() < 1e-6, "{p:?}");
+    assert!((p.range_err_median_rel - 0.02).abs() < 1e-9, "{p:?}");
+    assert!((p.range_err_p90_rel - 0.1).abs() < 1e-9, "{p:?}");
+    // And it is printed.
+    let text = render_table(&[rep]);
+    assert!(text.contains("Vision-only pose"), "{text}");
+    // Without pose columns there is no pose report.
+    let plain: Vec<ResultRow> = (0..4)
+        .map(|f| r(f, Some(BOX), 1.0, Decision::Land))
+        .collect();
+    assert!(evaluate(&truth, &plain, "s", "clear").pose.is_none());
 }

@@ -20,7 +20,7 @@ pub use json::{
 pub use scenario::{list_frames, load_image_checked, FrameSource, Scenario};
 pub use tables::{
     parse_results, parse_telemetry, parse_truth, read_results, read_telemetry, read_truth,
-    write_results, write_telemetry, write_truth, ResultWriter, CORNER_COLUMNS, RESULT_COLUMNS,
-    TELEMETRY_COLUMNS, TRUTH_COLUMNS,
+    write_results, write_telemetry, write_truth, ResultWriter, CORNER_COLUMNS, POSE_COLUMNS,
+    RESULT_COLUMNS, TELEMETRY_COLUMNS, TRUTH_COLUMNS,
 };
 pub use types::*;

@@ -10,7 +10,7 @@ use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
 use crate::error::IoError;
-use crate::types::{Decision, ResultRow, Source, TelemetryRow, TruthRow};
+use crate::types::{Decision, PoseEstimate, ResultRow, Source, TelemetryRow, TruthRow};
 
 /// Columns of `telemetry.csv`, in the order the writer uses.
 pub const TELEMETRY_COLUMNS: [&str; 11] = [
@@ -48,6 +48,14 @@ pub const RESULT_COLUMNS: [&str; 10] = [
 
 /// The optional corner columns shared by truth and results.
 pub const CORNER_COLUMNS: [&str; 8] = ["c0u", "c0v", "c1u", "c1v", "c2u", "c2v", "c3u", "c3v"];
+
+/// Optional `results.csv` columns of the vision-only pose estimate; all four or none.
+pub const POSE_COLUMNS: [&str; 4] = [
+    "pose_along_m",
+    "pose_lateral_m",
+    "pose_height_m",
+    "pose_glide_dev_deg",
+];
 
 /// A parsed CSV file: its column index and its records with their line numbers.
 struct Table {
@@ -136,6 +144,29 @@ impl Table {
     }
 
     /// All eight corner columns, or none; a partial set is an error.
+    /// The pose columns: all present, all absent, or an error naming the missing one.
+    fn pose_columns(&self) -> Result<Option<[usize; 4]>, IoError> {
+        let found: Vec<Option<usize>> = POSE_COLUMNS.iter().map(|c| self.optional(c)).collect();
+        if found.iter().all(Option::is_none) {
+            return Ok(None);
+        }
+        let mut ix = [0usize; 4];
+        for (k, f) in found.iter().enumerate() {
+            match f {
+                Some(i) => ix[k] = *i,
+                None => {
+                    return Err(IoError::field(
+                        &self.path,
+                        1,
+                        POSE_COLUMNS[k],
+                        "missing: the pose columns come as a set of four",
+                    ))
+                }
+            }
+        }
+        Ok(Some(ix))
+    }
+
     fn corner_columns(&self) -> Result<Option<[usize; 8]>, IoError> {
         let found: Vec<Option<usize>> = CORNER_COLUMNS.iter().map(|c| self.optional(c)).collect();
         if found.iter().all(Option::is_none) {
@@ -231,6 +262,24 @@ impl Cell<'_> {
                 format!("expected a whole number ≥ 0 or -1, found `{s}`"),
             )
         })
+    }
+
+    /// The pose cells: all empty means none; all four must be numbers otherwise.
+    fn pose(&self, ix: Option<[usize; 4]>) -> Result<Option<PoseEstimate>, IoError> {
+        let Some(ix) = ix else { return Ok(None) };
+        if ix.iter().all(|&i| self.raw(i).is_empty()) {
+            return Ok(None);
+        }
+        let mut v = [0.0; 4];
+        for k in 0..4 {
+            v[k] = self.num(ix[k], POSE_COLUMNS[k])?;
+        }
+        Ok(Some(PoseEstimate {
+            along_m: v[0],
+            lateral_m: v[1],
+            height_m: v[2],
+            glide_deviation_deg: v[3],
+        }))
     }
 
     fn flag(&self, ix: usize, field: &str) -> Result<bool, IoError> {
@@ -496,6 +545,7 @@ pub fn parse_results<R: Read>(reader: R, path: &Path) -> Result<Vec<ResultRow>, 
     let corners = t.corner_columns()?;
     let reference = t.optional("reference");
     let inliers = t.optional("inliers");
+    let pose = t.pose_columns()?;
     let mut out: Vec<ResultRow> = Vec::with_capacity(t.rows.len());
     for (line, rec) in &t.rows {
         let c = Cell {
@@ -532,6 +582,7 @@ pub fn parse_results<R: Read>(reader: R, path: &Path) -> Result<Vec<ResultRow>, 
                 Some(i) => c.opt_count(i, "inliers")?,
                 None => None,
             },
+            pose: c.pose(pose)?,
         });
     }
     Ok(out)
@@ -653,6 +704,12 @@ fn result_cells(r: &ResultRow) -> Vec<String> {
     cells.extend(corner_cells(r.corners));
     cells.push(r.reference.map_or("-1".to_string(), |v| v.to_string()));
     cells.push(r.inliers.map_or("-1".to_string(), |v| v.to_string()));
+    match r.pose {
+        Some(p) => {
+            cells.extend([p.along_m, p.lateral_m, p.height_m, p.glide_deviation_deg].map(num))
+        }
+        None => cells.extend(std::iter::repeat_n(String::new(), 4)),
+    }
     cells
 }
 
@@ -673,6 +730,7 @@ impl ResultWriter {
             .chain(CORNER_COLUMNS.iter())
             .copied()
             .chain(["reference", "inliers"])
+            .chain(POSE_COLUMNS.iter().copied())
             .collect();
         write_line(&mut w, path, &header)?;
         w.flush().map_err(|e| IoError::file(path, e))?;

@@ -174,6 +174,23 @@ pub struct ResultRow {
     pub reference: Option<usize>,
     /// Inlier matches of the winning reference.
     pub inliers: Option<usize>,
+    /// The aircraft's position relative to the runway estimated from the
+    /// detected polygon alone (no GNSS), if it was estimated for this frame.
+    pub pose: Option<PoseEstimate>,
+}
+
+/// Vision-only position relative to the runway (optional `results.csv` columns
+/// `pose_along_m`, `pose_lateral_m`, `pose_height_m`, `pose_glide_dev_deg`; empty when absent).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseEstimate {
+    /// Distance to the landing point along the runway axis, metres, positive before it.
+    pub along_m: f64,
+    /// Offset from the extended centre line, metres, positive left (as `truth.csv`).
+    pub lateral_m: f64,
+    /// Height above the runway plane, metres.
+    pub height_m: f64,
+    /// Elevation seen from the landing point minus the nominal glide slope, degrees (positive = high).
+    pub glide_deviation_deg: f64,
 }
 
 /// `scenario.json`: what kind of approach a scenario is.

@@ -571,6 +571,12 @@ fn truth_and_results_round_trip_with_missing_boxes() {
             corners: None,
             reference: Some(2),
             inliers: Some(40),
+            pose: Some(PoseEstimate {
+                along_m: 812.5,
+                lateral_m: -3.25,
+                height_m: 42.0,
+                glide_deviation_deg: 0.125,
+            }),
         },
         ResultRow {
             frame: 2,
@@ -583,6 +589,7 @@ fn truth_and_results_round_trip_with_missing_boxes() {
             corners: Some([[0.0; 2]; 4]),
             reference: None,
             inliers: None,
+            pose: None,
         },
     ];
     let p = d.path().join("results.csv");
@@ -683,4 +690,27 @@ fn bad_box() {
         "t2.csv",
         &["field `distance_m`", "negative"],
     );
+}
+
+#[test]
+fn pose_columns_come_as_a_set_and_must_be_numbers() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("results.csv");
+    let head = "frame,detected,x0,y0,x1,y1,source,ms,counter,decision";
+    // Three of the four pose columns: the missing one is named.
+    fs::write(
+        &p,
+        format!("{head},pose_along_m,pose_lateral_m,pose_height_m\n0,0,-1,-1,-1,-1,none,1,0,ABORT,1,2,3\n"),
+    )
+    .unwrap();
+    let e = read_results(&p).unwrap_err().to_string();
+    assert!(e.contains("pose_glide_dev_deg"), "{e}");
+    // A non-number in a pose cell names the field and the line.
+    fs::write(
+        &p,
+        format!("{head},pose_along_m,pose_lateral_m,pose_height_m,pose_glide_dev_deg\n0,0,-1,-1,-1,-1,none,1,0,ABORT,,,,\n1,0,-1,-1,-1,-1,none,1,0,ABORT,1,x,3,4\n"),
+    )
+    .unwrap();
+    let e = read_results(&p).unwrap_err().to_string();
+    assert!(e.contains("pose_lateral_m") && e.contains("line 3"), "{e}");
 }

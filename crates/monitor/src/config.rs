@@ -25,6 +25,32 @@ pub struct Config {
     pub decision: DecisionConfig,
     /// Activation and telemetry handling.
     pub telemetry: TelemetryConfig,
+    /// Vision-only position relative to the runway from each detected polygon.
+    pub pose: PoseConfig,
+}
+
+/// The vision-only pose estimate (position relative to the runway, glide-path
+/// deviation) from the detected runway polygon, with `runway.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PoseConfig {
+    /// Estimate the pose on frames with a detected polygon.
+    pub enabled: bool,
+    /// The nominal glide slope, degrees, for the glide-path deviation.
+    pub glide_slope_deg: f64,
+    /// Largest accepted RMS reprojection error of the 4 corners, pixels: a
+    /// polygon a rigid runway of the given size cannot explain gives no pose.
+    pub max_reprojection_px: f64,
+}
+
+impl Default for PoseConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            glide_slope_deg: 3.0,
+            max_reprojection_px: 4.0,
+        }
+    }
 }
 
 impl Default for Config {
@@ -36,6 +62,7 @@ impl Default for Config {
             track: TrackConfig::default(),
             decision: DecisionConfig::default(),
             telemetry: TelemetryConfig::default(),
+            pose: PoseConfig::default(),
         }
     }
 }
@@ -203,12 +230,28 @@ impl Config {
         )?;
         check(c.box_margin >= 0.0, "decision.box_margin", "must be >= 0")?;
         check(
+            c.gate_grace_s >= 0.0 && c.gate_grace_s.is_finite(),
+            "decision.gate_grace_s",
+            "must be a finite number >= 0",
+        )?;
+        check(
             c.max_crab_deg >= 0.0 && c.max_crab_deg < 89.0,
             "decision.max_crab_deg",
             "must be in [0, 89)",
         )?;
         let g = &self.telemetry;
         check(g.timeout_s > 0.0, "telemetry.timeout_s", "must be > 0")?;
+        let p = &self.pose;
+        check(
+            p.glide_slope_deg > 0.0 && p.glide_slope_deg < 45.0,
+            "pose.glide_slope_deg",
+            "must be in (0, 45)",
+        )?;
+        check(
+            p.max_reprojection_px > 0.0 && p.max_reprojection_px.is_finite(),
+            "pose.max_reprojection_px",
+            "must be a finite number > 0",
+        )?;
         Ok(())
     }
 }
@@ -453,6 +496,12 @@ pub struct DecisionConfig {
     pub gate_height_m: f64,
     /// Freeze the decision at this distance to the landing point, metres; negative disables.
     pub gate_distance_m: f64,
+    /// At the gate, a LAND verdict withheld only because the last detection is
+    /// stale is not frozen into ABORT at once: for up to this many seconds the
+    /// fail-safe (`on_stale`) is reported, and the first fresh confirmation
+    /// freezes LAND. After that, or on evidence for ABORT, ABORT is frozen.
+    /// 0 freezes at once.
+    pub gate_grace_s: f64,
     /// Correct the point for crab (track − heading) when telemetry has both.
     pub crab_correction: bool,
     /// Crab angles beyond this are treated as bad telemetry and not used.
@@ -472,6 +521,7 @@ impl Default for DecisionConfig {
             on_decode_failure: StaleAction::Standby,
             gate_height_m: 20.0,
             gate_distance_m: -1.0,
+            gate_grace_s: 2.0,
             crab_correction: true,
             max_crab_deg: 30.0,
         }

@@ -24,6 +24,8 @@ pub struct Evidence {
     pub fresh_detection: bool,
     /// The aircraft is at or past the decision gate.
     pub at_gate: bool,
+    /// The frame's time, seconds (for the gate's grace period).
+    pub time_s: f64,
 }
 
 /// The decision state carried from frame to frame.
@@ -34,6 +36,8 @@ pub struct DecisionEngine {
     /// Hysteresis state in default mode (LAND or ABORT).
     state: Decision,
     frozen: Option<Decision>,
+    /// When the gate was first reached on this approach (frame time, seconds).
+    gate_t: Option<f64>,
     was_active: bool,
 }
 
@@ -45,6 +49,7 @@ impl DecisionEngine {
             counter: 0,
             state: Decision::Abort,
             frozen: None,
+            gate_t: None,
             was_active: false,
         }
     }
@@ -73,6 +78,7 @@ impl DecisionEngine {
             self.counter = 0;
             self.state = Decision::Abort;
             self.frozen = None;
+            self.gate_t = None;
         }
         match self.cfg.mode {
             DecisionMode::Paper => self.update_paper(ev),
@@ -139,6 +145,19 @@ impl DecisionEngine {
         }
         if ev.at_gate {
             // The decision is made here, once: LAND only if LAND is the verdict now.
+            let t_gate = *self.gate_t.get_or_insert(ev.time_s);
+            let waited = ev.time_s - t_gate;
+            let withheld_only_by_staleness = self.state == Decision::Land && !ev.fresh_detection;
+            if out != Decision::Land
+                && withheld_only_by_staleness
+                && waited.is_finite()
+                && waited < self.cfg.gate_grace_s
+            {
+                // The evidence says LAND but the last detection is too old: keep
+                // reporting the fail-safe (never LAND) and wait a little for a
+                // fresh confirmation rather than freezing a go-around at once.
+                return out;
+            }
             let f = if out == Decision::Land {
                 Decision::Land
             } else {
@@ -164,6 +183,7 @@ mod tests {
             point,
             fresh_detection: true,
             at_gate: false,
+            time_s: 0.0,
         }
     }
 
@@ -335,9 +355,74 @@ mod tests {
     }
 
     #[test]
-    fn gate_without_fresh_detection_freezes_abort() {
-        let mut e = DecisionEngine::new(DecisionConfig {
+    fn gate_without_fresh_detection_waits_the_grace_then_freezes_abort() {
+        let cfg = DecisionConfig {
             on_stale: StaleAction::Standby,
+            ..Default::default()
+        };
+        let grace = cfg.gate_grace_s;
+        assert!(grace > 0.0);
+        let mut e = DecisionEngine::new(cfg);
+        for _ in 0..10 {
+            e.update(&ev(Some(B), IN));
+        }
+        // At the gate with a stale detection: never LAND, not frozen yet.
+        let mut g = ev(Some(B), IN);
+        g.at_gate = true;
+        g.fresh_detection = false;
+        g.time_s = 10.0;
+        assert_eq!(e.update(&g), Decision::Standby);
+        assert_eq!(e.frozen(), None);
+        g.time_s = 10.0 + 0.5 * grace;
+        assert_eq!(e.update(&g), Decision::Standby);
+        assert_eq!(e.frozen(), None);
+        // The grace runs out: ABORT is frozen, and a later detection does not undo it.
+        g.time_s = 10.0 + grace;
+        assert_eq!(e.update(&g), Decision::Abort);
+        assert_eq!(e.frozen(), Some(Decision::Abort));
+        let mut late = ev(Some(B), IN);
+        late.at_gate = true;
+        late.time_s = 11.0 + grace;
+        assert_eq!(e.update(&late), Decision::Abort);
+    }
+
+    #[test]
+    fn gate_grace_ends_with_land_on_a_fresh_confirmation() {
+        let mut e = DecisionEngine::new(DecisionConfig::default());
+        for _ in 0..10 {
+            e.update(&ev(Some(B), IN));
+        }
+        let mut g = ev(Some(B), IN);
+        g.at_gate = true;
+        g.fresh_detection = false;
+        g.time_s = 5.0;
+        assert_eq!(
+            e.update(&g),
+            Decision::Abort,
+            "on_stale is ABORT by default"
+        );
+        assert_eq!(e.frozen(), None);
+        g.fresh_detection = true;
+        g.time_s = 5.5;
+        assert_eq!(e.update(&g), Decision::Land);
+        assert_eq!(e.frozen(), Some(Decision::Land));
+    }
+
+    #[test]
+    fn gate_freezes_abort_at_once_on_evidence_or_without_grace() {
+        // Evidence for ABORT (the counter fell): no grace, stale or not.
+        let mut e = DecisionEngine::new(DecisionConfig::default());
+        for _ in 0..10 {
+            e.update(&ev(Some(B), OUT));
+        }
+        let mut g = ev(Some(B), OUT);
+        g.at_gate = true;
+        g.fresh_detection = false;
+        assert_eq!(e.update(&g), Decision::Abort);
+        assert_eq!(e.frozen(), Some(Decision::Abort));
+        // With the grace set to 0, a stale LAND freezes ABORT at once.
+        let mut e = DecisionEngine::new(DecisionConfig {
+            gate_grace_s: 0.0,
             ..Default::default()
         });
         for _ in 0..10 {
@@ -347,7 +432,15 @@ mod tests {
         g.at_gate = true;
         g.fresh_detection = false;
         assert_eq!(e.update(&g), Decision::Abort);
-        assert_eq!(e.update(&ev(Some(B), IN)), Decision::Abort);
+        assert_eq!(e.frozen(), Some(Decision::Abort));
+        // A non-finite frame time never extends the grace.
+        let mut e = DecisionEngine::new(DecisionConfig::default());
+        for _ in 0..10 {
+            e.update(&ev(Some(B), IN));
+        }
+        g.time_s = f64::NAN;
+        assert_eq!(e.update(&g), Decision::Abort);
+        assert_eq!(e.frozen(), Some(Decision::Abort));
     }
 
     #[test]

@@ -18,18 +18,19 @@
 
 use std::path::PathBuf;
 
-use glidepath_io::{Decision, ResultRow, Source, TelemetryRow};
+use glidepath_io::{Decision, PoseEstimate, ResultRow, Source, TelemetryRow};
 
 pub mod config;
 pub mod decision;
 pub mod geometry;
 pub mod library;
 mod monitor;
+mod pose;
 mod raster;
 
 pub use config::{
-    Config, DecisionConfig, DecisionMode, DetectConfig, GapAction, SiftConfig, StaleAction,
-    TelemetryConfig, TelemetryMode, TrackConfig, TrackerChoice,
+    Config, DecisionConfig, DecisionMode, DetectConfig, GapAction, PoseConfig, SiftConfig,
+    StaleAction, TelemetryConfig, TelemetryMode, TrackConfig, TrackerChoice,
 };
 pub use library::{Reference, ReferenceLibrary};
 pub use monitor::{Monitor, MonitorStats};
@@ -156,6 +157,9 @@ pub struct FrameRecord {
     pub flight_path_point: Option<[f64; 2]>,
     /// Whether the decision gate has been passed (the decision is frozen).
     pub gate_passed: bool,
+    /// Position relative to the runway from this frame's detected polygon
+    /// alone (no GNSS), with runway.json; `None` on tracked frames.
+    pub pose: Option<PoseEstimate>,
     /// Why detection ran and failed, or other remarks (decode failure, telemetry gap).
     pub note: Option<String>,
 }
@@ -175,6 +179,7 @@ impl FrameRecord {
             corners: self.corners,
             reference: self.reference,
             inliers: self.inliers,
+            pose: self.pose,
         }
     }
 }

@@ -15,6 +15,7 @@ use crate::geometry::{
     BBox, Quad, Reject,
 };
 use crate::library::ReferenceLibrary;
+use crate::pose::pose_from_corners;
 use crate::raster::{downscale_rgb, gray_crop, stretch_contrast};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
 
@@ -290,6 +291,7 @@ impl Monitor {
             static_point: self.camera.static_point,
             flight_path_point: None,
             gate_passed: self.engine.frozen().is_some(),
+            pose: None,
             note: None,
         };
 
@@ -361,6 +363,7 @@ impl Monitor {
                 point: self.camera.static_point,
                 fresh_detection: false,
                 at_gate: false,
+                time_s: input.time_s,
             });
             rec.counter = self.engine.counter();
             rec.ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -396,6 +399,10 @@ impl Monitor {
             Some(img) => self.vision(img, input.time_s, sample.as_ref(), &mut rec),
         }
 
+        if let (Source::Detect, Some(c), Some(r)) = (rec.source, rec.corners, &self.runway) {
+            rec.pose = pose_from_corners(&c, &self.camera, r, &self.cfg.pose);
+        }
+
         // 3. Decision.
         let point = self.decision_point(sample.as_ref(), &mut rec);
         let fresh_window = self.window(self.cfg.decision.fresh_detection_s, 1.0);
@@ -415,6 +422,7 @@ impl Monitor {
             point,
             fresh_detection: fresh && decode_failure.is_none(),
             at_gate,
+            time_s: input.time_s,
         });
         rec.counter = self.engine.counter();
         rec.gate_passed = self.engine.frozen().is_some();
