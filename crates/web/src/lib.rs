@@ -131,6 +131,8 @@ pub(crate) struct Jpeg {
 /// What the publisher and the server share.
 pub(crate) struct Shared {
     pub(crate) cfg: WebConfig,
+    /// When this server started, Unix ms: tells a page that sequence numbers restarted.
+    pub(crate) instance: u64,
     pub(crate) records: broadcast::Sender<Arc<str>>,
     pub(crate) recent: Mutex<VecDeque<Arc<Value>>>,
     pub(crate) latest_frame: Mutex<Option<Arc<RawFrame>>>,
@@ -197,8 +199,12 @@ impl WebSink {
         let addr = listener.local_addr().map_err(bind_err)?;
         let (records, _) = broadcast::channel(cfg.channel_capacity.max(1));
         let (frame_seq, _) = watch::channel(0u64);
+        let instance = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_millis() as u64);
         let shared = Arc::new(Shared {
             cfg,
+            instance,
             records,
             recent: Mutex::new(VecDeque::new()),
             latest_frame: Mutex::new(None),

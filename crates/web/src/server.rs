@@ -71,6 +71,7 @@ async fn state(State(sh): State<Arc<Shared>>) -> Response {
     let body = serde_json::json!({
         "service": "glidepath-web",
         "version": env!("CARGO_PKG_VERSION"),
+        "instance": sh.instance,
         "stats": sh.stats(),
         "history": sh.cfg.history,
         "latest": recent.last(),

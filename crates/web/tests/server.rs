@@ -181,6 +181,7 @@ fn state_has_the_latest_and_the_recent_records() {
     assert_eq!(s["stats"]["published"], 8);
     assert_eq!(s["stats"]["images"], 0);
     assert_eq!(s["history"], 5);
+    assert!(s["instance"].as_u64().is_some());
     let latest = &s["latest"];
     assert_eq!(latest["frame"], 7);
     assert_eq!(latest["seq"], 8);
