@@ -179,6 +179,8 @@ pub enum Reject {
     NonConvex,
     /// The polygon's orientation is mirrored relative to the reference.
     Flipped,
+    /// The runway's near end maps above its far end (the ground seen upside down).
+    NearAboveFar,
     /// Smaller than the minimum area.
     TooSmall(f64),
     /// Wildly larger than the image.
@@ -217,6 +219,7 @@ impl std::fmt::Display for Reject {
             Reject::TooLarge(a) => write!(f, "polygon too large ({a:.0} px²)"),
             Reject::OutsideImage => write!(f, "polygon outside the image"),
             Reject::Perspective => write!(f, "far edge much wider than near edge"),
+            Reject::NearAboveFar => write!(f, "near end of the runway above its far end"),
             Reject::Size {
                 measured_px,
                 expected_px,
@@ -314,6 +317,41 @@ pub fn check_polygon_general(
     Ok(vis)
 }
 
+/// Whether the runway's near end maps lower in the image than its far end.
+///
+/// `quad` is the runway (near-left, far-left, far-right, near-right) in the
+/// reference, `h` the map to the frame and `w_sign` the sign of its w in front
+/// of the camera. Ground closer to a forward-looking camera appears further
+/// below the horizon, so for any roll under 90° the near end of the runway
+/// lies lower in the image than the far end. A near corner behind the camera
+/// is replaced by the point of its side edge just in front of the camera (1%
+/// of the far corner's w), which is where the visible runway leaves the image.
+/// `None` when a far corner is behind the camera or a point does not map.
+pub fn near_below_far(h: &[[f64; 3]; 3], quad: &Quad, w_sign: f64) -> Option<bool> {
+    let wf = |p: [f64; 2]| w_sign * (h[2][0] * p[0] + h[2][1] * p[1] + h[2][2]);
+    let mut far_y = 0.0;
+    for &i in &[1usize, 2] {
+        if wf(quad[i]) <= 0.0 {
+            return None;
+        }
+        far_y += apply_homography(h, quad[i])?.0[1] / 2.0;
+    }
+    let mut near_y = 0.0;
+    for &(n, f) in &[(0usize, 1usize), (3, 2)] {
+        let (wn, wfar) = (wf(quad[n]), wf(quad[f]));
+        let p = if wn > 0.01 * wfar {
+            quad[n]
+        } else {
+            // w is affine along the edge: where it is 1% of the far corner's.
+            let t = (wfar - 0.01 * wfar) / (wfar - wn);
+            let (a, b) = (quad[f], quad[n]);
+            [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+        };
+        near_y += apply_homography(h, p)?.0[1] / 2.0;
+    }
+    Some(near_y > far_y)
+}
+
 /// The width of the near edge (pixels) of a runway polygon.
 pub fn near_edge_px(q: &Quad) -> f64 {
     dist(q[0], q[3])
@@ -368,6 +406,21 @@ mod tests {
             [660.0, 300.0],
             [780.0, 500.0],
         ]
+    }
+
+    #[test]
+    fn near_end_must_be_below_the_far_end() {
+        let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        assert_eq!(near_below_far(&id, &runway(), 1.0), Some(true));
+        // Upside down (a flip about the horizontal axis).
+        let flip = [[1.0, 0.0, 0.0], [0.0, -1.0, 720.0], [0.0, 0.0, 1.0]];
+        assert_eq!(near_below_far(&flip, &runway(), 1.0), Some(false));
+        // Near corners behind the camera (w = 1 - (y - 300) / 150 is <= 0 at y = 500):
+        // the near side still goes down the image.
+        let persp = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0 / 150.0, 3.0]];
+        assert_eq!(near_below_far(&persp, &runway(), 1.0), Some(true));
+        // Far corners behind the camera: no verdict.
+        assert_eq!(near_below_far(&id, &runway(), -1.0), None);
     }
 
     #[test]

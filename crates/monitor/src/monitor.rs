@@ -11,8 +11,8 @@ use image::RgbImage;
 use crate::config::{Config, DecisionMode, GapAction, StaleAction, TelemetryMode, TrackerChoice};
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
-    apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_edge_px,
-    BBox, Quad, Reject,
+    apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
+    near_edge_px, BBox, Quad, Reject,
 };
 use crate::library::ReferenceLibrary;
 use crate::pose::pose_from_corners;
@@ -538,6 +538,26 @@ impl Monitor {
                 }
             }
         }
+        // A runway that overflows the bottom of the frame is under the aircraft,
+        // not gone, when the tracker loses it (its template has left the image):
+        // coast on the previous box with the predicted growth until a detection
+        // confirms it or the track's age runs out.
+        if tracked.is_none() {
+            if let (Some(lb), Some(g), Some(t)) =
+                (self.last_box, self.growth, self.last_detection_t)
+            {
+                if lb[3] >= h - 1.0 && time_s - t <= max_age {
+                    let k = (g * self.frame_dt.unwrap_or(0.0)).exp().clamp(1.0, 2.0);
+                    let b = expand_about(&lb, self.camera.static_point, k);
+                    let clipped = [b[0].max(0.0), b[1].max(0.0), b[2].min(w), b[3].min(h)];
+                    tracked = Some((clipped, 0.0));
+                    rec.note = Some(
+                        "tracker lost a runway overflowing the frame; coasting on the predicted box"
+                            .into(),
+                    );
+                }
+            }
+        }
         self.frames_since_detect = self.frames_since_detect.saturating_add(1);
         let grown = match (tracked, self.det_box) {
             (Some((tb, _)), Some(db)) => scale_changed(&db, &tb, self.cfg.track.refine_on_scale),
@@ -604,8 +624,13 @@ impl Monitor {
                             ));
                         }
                     }
+                    // Growth is measured only along a consistent track.
+                    let consistent =
+                        prior.is_some_and(|p| iou(&p, &d.bbox) >= self.cfg.track.min_iou);
                     self.growth = match (self.last_detection_t, self.det_box) {
-                        (Some(t0), Some(b0)) if time_s > t0 && time_s - t0 <= max_age => {
+                        (Some(t0), Some(b0))
+                            if consistent && time_s > t0 && time_s - t0 <= max_age =>
+                        {
                             let (s0, s1) = (bbox_area(&b0).sqrt(), bbox_area(&d.bbox).sqrt());
                             (s0 > 0.0 && s1 > 0.0).then(|| (s1 / s0).ln() / (time_s - t0))
                         }
@@ -992,6 +1017,9 @@ impl Monitor {
             None => (hm.h, w_sign),
             Some((p, sign)) => (compose(&hm.h, p), w_sign * sign),
         };
+        if has_corners && near_below_far(&total, corners, total_sign) == Some(false) {
+            return Err(Reject::NearAboveFar.to_string());
+        }
         let (poly_ref, mapped, all_in_front) = map_polygon(&total, corners, total_sign)
             .ok_or_else(|| Reject::Degenerate.to_string())?;
         let bbox = check_polygon_general(
@@ -1167,16 +1195,19 @@ fn scale_changed(a: &BBox, b: &BBox, limit: f64) -> bool {
     r > limit || r < 1.0 / limit
 }
 
-/// Box `b` scaled by `k` about the point `focus`. Approaching a runway, the image
-/// expands about the focus of expansion, the point the aircraft flies towards
-/// (the static point), so that is where a growing runway's box grows from.
+/// Runway box `b` grown by `k` about the point `focus`. Approaching a runway,
+/// the image expands about the focus of expansion, the point the aircraft flies
+/// towards (the static point), by an amount proportional to inverse depth: the
+/// near end and the sides (the runway's nearer parts) move out, while the top
+/// edge is the far end, a runway length or more away, and hardly moves; it is
+/// kept.
 fn expand_about(b: &BBox, focus: [f64; 2], k: f64) -> BBox {
     if !(k.is_finite() && k > 0.0) {
         return *b;
     }
     [
         focus[0] + (b[0] - focus[0]) * k,
-        focus[1] + (b[1] - focus[1]) * k,
+        b[1],
         focus[0] + (b[2] - focus[0]) * k,
         focus[1] + (b[3] - focus[1]) * k,
     ]
@@ -1246,8 +1277,9 @@ mod tests {
     #[test]
     fn boxes_expand_about_the_focus() {
         let b = [110.0, 100.0, 130.0, 120.0];
-        let e = expand_about(&b, [100.0, 100.0], 2.0);
-        assert_eq!(e, [120.0, 100.0, 160.0, 140.0]);
+        let e = expand_about(&b, [100.0, 90.0], 2.0);
+        // Sides and near (bottom) edge move out from the focus; the far (top) edge stays.
+        assert_eq!(e, [120.0, 100.0, 160.0, 150.0]);
         assert_eq!(expand_about(&b, [0.0, 0.0], f64::NAN), b);
     }
 
