@@ -42,7 +42,8 @@ pub fn shown_decision(rec: &FrameRecord, extra: Option<&Value>) -> Decision {
 /// the live loop's fail-safe rules), `monitor_decision`, `active`, `detected`,
 /// `source` (`detect`/`track`/`none`), `counter`, `confidence`, `distance_m`
 /// (null when unknown), `height_m`, `bbox`, `corners`, `reference`,
-/// `inliers`, `matches`, `ms`, `gate_passed`, `static_point`,
+/// `inliers`, `matches`, `ms`, `gate_passed`, `pose` (the vision-only
+/// position, `along_m`/`lateral_m`/`height_m`/`glide_deviation_deg`, or null), `static_point`,
 /// `flight_path_point`, `note`, and `image` (whether a frame came with it).
 /// The other fields of an `extra` object are added (a field the record already
 /// has is not replaced). Non-finite numbers become null.
@@ -68,6 +69,7 @@ pub fn record_value(rec: &FrameRecord, seq: u64, image: bool, extra: Option<&Val
         "matches": rec.matches,
         "ms": rec.ms,
         "gate_passed": rec.gate_passed,
+        "pose": rec.pose,
         "static_point": rec.static_point,
         "flight_path_point": rec.flight_path_point,
         "note": rec.note,
@@ -138,6 +140,7 @@ mod tests {
             static_point: [10.0, 20.0],
             flight_path_point: None,
             gate_passed: false,
+            pose: None,
             note: None,
         }
     }

@@ -37,6 +37,7 @@ fn record(frame: u64, counter: i64, decision: Decision) -> FrameRecord {
         static_point: [32.0, 30.0],
         flight_path_point: None,
         gate_passed: false,
+        pose: None,
         note: None,
     }
 }
