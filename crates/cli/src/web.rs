@@ -12,6 +12,9 @@ pub struct WebArgs {
     /// With --web: keep serving the final state after the run until Ctrl-C.
     #[arg(long, requires = "web")]
     pub web_hold: bool,
+    /// With --web: frames encoded for the page per second at most (JPEG encoding takes CPU from the monitor).
+    #[arg(long, requires = "web", default_value_t = 5.0)]
+    pub web_fps: f64,
 }
 
 /// Starts the operator view if asked for, naming its address on stderr.
@@ -19,7 +22,14 @@ pub fn start(args: &WebArgs) -> anyhow::Result<Option<WebSink>> {
     let Some(addr) = &args.web else {
         return Ok(None);
     };
-    let sink = WebSink::start(WebConfig::at(addr)).with_context(|| {
+    if !(args.web_fps > 0.0 && args.web_fps <= 100.0) {
+        anyhow::bail!("--web-fps {} out of range (0, 100]", args.web_fps);
+    }
+    let cfg = WebConfig {
+        max_fps: args.web_fps,
+        ..WebConfig::at(addr)
+    };
+    let sink = WebSink::start(cfg).with_context(|| {
         format!("--web {addr}: give an address like {DEFAULT_ADDR} (write --web=ADDR, or put --web after positional arguments)")
     })?;
     eprintln!("operator view: {}", sink.url());

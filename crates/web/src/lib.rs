@@ -10,7 +10,9 @@
 //! | `/api/state` | JSON: counts, the latest record and the last [`WebConfig::history`] records |
 //! | `/api/records` | Server-Sent Events: every record as an `event: record` with the JSON of [`record_value`]; `event: lagged` with `{"skipped": n}` when this client fell behind |
 //! | `/api/frame.jpg` | the latest frame, annotated, as JPEG (404 before the first frame) |
-//! | `/api/stream.mjpg` | the frames as `multipart/x-mixed-replace` MJPEG, at most [`WebConfig::max_fps`] |
+//! | `/api/stream.mjpg` | the frames as `multipart/x-mixed-replace` MJPEG |
+//!
+//! Frames are encoded at most [`WebConfig::max_fps`] times a second over all clients.
 //!
 //! [`WebSink::publish`] never waits for a client: records go into a bounded
 //! broadcast channel (a client that falls more than
@@ -64,7 +66,8 @@ pub struct WebConfig {
     pub history: usize,
     /// Records a streaming client may fall behind before it skips the oldest.
     pub channel_capacity: usize,
-    /// Frames per second at most on `/api/stream.mjpg`.
+    /// Frames encoded per second at most, over all clients (`/api/frame.jpg`
+    /// and `/api/stream.mjpg` share them): the CPU the view may take from the monitor.
     pub max_fps: f64,
     /// JPEG quality, 1–100.
     pub jpeg_quality: u8,
@@ -78,7 +81,7 @@ impl Default for WebConfig {
             addr: DEFAULT_ADDR.to_string(),
             history: 600,
             channel_capacity: 256,
-            max_fps: 10.0,
+            max_fps: 5.0,
             jpeg_quality: 80,
             annotate: true,
         }
@@ -140,6 +143,8 @@ pub(crate) struct Shared {
     pub(crate) frame_seq: watch::Sender<u64>,
     pub(crate) jpeg: Mutex<Option<Arc<Jpeg>>>,
     pub(crate) encoding: Mutex<()>,
+    /// When the last frame was encoded: frames are encoded at most `max_fps` times a second.
+    pub(crate) last_encode: Mutex<Option<std::time::Instant>>,
     pub(crate) published: AtomicU64,
     pub(crate) images: AtomicU64,
     pub(crate) encoded: AtomicU64,
@@ -211,6 +216,7 @@ impl WebSink {
             frame_seq,
             jpeg: Mutex::new(None),
             encoding: Mutex::new(()),
+            last_encode: Mutex::new(None),
             published: AtomicU64::new(0),
             images: AtomicU64::new(0),
             encoded: AtomicU64::new(0),

@@ -164,6 +164,7 @@ pub(crate) fn latest_jpeg(sh: &Shared) -> Option<Arc<Jpeg>> {
         return None;
     }
     sh.encoded.fetch_add(1, Ordering::Relaxed);
+    *lock(&sh.last_encode) = Some(std::time::Instant::now());
     let j = Arc::new(Jpeg {
         seq: raw.seq,
         frame: raw.frame,
@@ -173,7 +174,21 @@ pub(crate) fn latest_jpeg(sh: &Shared) -> Option<Arc<Jpeg>> {
     Some(j)
 }
 
+/// Seconds between two encodings at most `max_fps`.
+fn min_gap(sh: &Shared) -> Duration {
+    Duration::from_secs_f64(1.0 / sh.cfg.max_fps.clamp(0.1, 1000.0))
+}
+
 async fn encode_latest(sh: &Arc<Shared>) -> Option<Arc<Jpeg>> {
+    // A newer frame than the one encoded waits until the rate allows it.
+    let newest = lock(&sh.latest_frame).as_ref().map(|f| f.seq);
+    let cached = lock(&sh.jpeg).as_ref().map(|j| j.seq);
+    if newest.is_some() && newest != cached {
+        let last = *lock(&sh.last_encode);
+        if let Some(t) = last {
+            tokio::time::sleep_until(tokio::time::Instant::from_std(t + min_gap(sh))).await;
+        }
+    }
     let sh = Arc::clone(sh);
     tokio::task::spawn_blocking(move || latest_jpeg(&sh))
         .await
@@ -203,11 +218,10 @@ async fn frame_jpg(State(sh): State<Arc<Shared>>) -> Response {
 async fn mjpeg(State(sh): State<Arc<Shared>>) -> Response {
     let rx = sh.frame_seq.subscribe();
     let guard = ClientGuard::new(&sh, true);
-    let min_gap = Duration::from_secs_f64(1.0 / sh.cfg.max_fps.clamp(0.1, 1000.0));
-    // State: the seq sent last and when.
+    // State: the seq sent last.
     let stream = futures_util::stream::unfold(
-        (rx, guard, 0u64, None::<tokio::time::Instant>),
-        move |(mut rx, guard, mut last_seq, last_at)| async move {
+        (rx, guard, 0u64),
+        |(mut rx, guard, mut last_seq)| async move {
             loop {
                 // Wait for a frame newer than the last one sent.
                 loop {
@@ -219,10 +233,7 @@ async fn mjpeg(State(sh): State<Arc<Shared>>) -> Response {
                         return None;
                     }
                 }
-                if let Some(t) = last_at {
-                    tokio::time::sleep_until(t + min_gap).await;
-                }
-                // Whatever is newest by now: frames in between are dropped.
+                // Whatever is newest once the rate allows: frames in between are dropped.
                 let Some(j) = encode_latest(&guard.shared).await else {
                     last_seq = *rx.borrow();
                     continue;
@@ -237,10 +248,9 @@ async fn mjpeg(State(sh): State<Arc<Shared>>) -> Response {
                 part.extend_from_slice(head.as_bytes());
                 part.extend_from_slice(&j.bytes);
                 part.extend_from_slice(b"\r\n");
-                let at = tokio::time::Instant::now();
                 return Some((
                     Ok::<_, Infallible>(Bytes::from(part)),
-                    (rx, guard, last_seq, Some(at)),
+                    (rx, guard, last_seq),
                 ));
             }
         },
