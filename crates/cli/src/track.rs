@@ -158,3 +158,98 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A textured frame with a bright textured block at (bx, by), 24x16 px.
+    fn frame(w: u32, h: u32, bx: u32, by: u32) -> RgbImage {
+        RgbImage::from_fn(w, h, |x, y| {
+            let n = ((x * 7 + y * 13) % 17) as u8 * 4;
+            if (bx..bx + 24).contains(&x) && (by..by + 16).contains(&y) {
+                let c = if ((x - bx) / 4 + (y - by) / 4) % 2 == 0 {
+                    230
+                } else {
+                    120
+                };
+                Rgb([c, c - n / 2, 60 + n])
+            } else {
+                Rgb([70 + n, 90 + n, 60])
+            }
+        })
+    }
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("glidepath-track-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(d.join("frames")).unwrap();
+        d
+    }
+
+    fn args(dir: &Path, init: &str) -> Args {
+        Args {
+            frames_dir: dir.to_path_buf(),
+            init: init.into(),
+            tracker: "csrt".into(),
+            out: dir.join("boxes.csv"),
+            draw: None,
+        }
+    }
+
+    #[test]
+    fn init_box_is_parsed_and_bad_ones_are_named() {
+        let r = parse_init("10, 20.5,30,40").unwrap();
+        assert_eq!((r.x, r.y, r.w, r.h), (10.0, 20.5, 30.0, 40.0));
+        for bad in ["1,2,3", "1,2,3,4,5", "a,b,c,d", ""] {
+            let e = parse_init(bad).unwrap_err().to_string();
+            assert!(e.contains("--init"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn follows_a_moving_block_and_writes_one_row_per_frame() {
+        let d = temp_dir("ok");
+        for i in 0..8u32 {
+            frame(160, 120, 40 + 3 * i, 50 + i)
+                .save(d.join("frames").join(format!("{i:04}.png")))
+                .unwrap();
+        }
+        run(args(&d, "40,50,24,16")).unwrap();
+        let csv = std::fs::read_to_string(d.join("boxes.csv")).unwrap();
+        let rows: Vec<&str> = csv.lines().collect();
+        assert_eq!(rows[0], "frame,file,x,y,w,h,confidence,lost");
+        assert_eq!(rows.len(), 9);
+        let last: Vec<&str> = rows[8].split(',').collect();
+        assert_eq!(last[1], "0007.png");
+        let (x, y): (f32, f32) = (last[2].parse().unwrap(), last[3].parse().unwrap());
+        assert!((x - 61.0).abs() < 3.0 && (y - 57.0).abs() < 3.0, "{x},{y}");
+        assert_eq!(last[7], "0");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn bad_input_names_the_flag_or_the_frame() {
+        let d = temp_dir("bad");
+        frame(160, 120, 40, 50)
+            .save(d.join("frames").join("0000.png"))
+            .unwrap();
+        frame(160, 120, 43, 51)
+            .save(d.join("frames").join("0001.png"))
+            .unwrap();
+        frame(100, 80, 40, 50)
+            .save(d.join("frames").join("0002.png"))
+            .unwrap();
+        let e = format!("{:#}", run(args(&d, "400,50,24,16")).unwrap_err());
+        assert!(e.contains("--init") && e.contains("outside"), "{e}");
+        let e = format!("{:#}", run(args(&d, "40,50,0,16")).unwrap_err());
+        assert!(e.contains("--init") && e.contains("too small"), "{e}");
+        let e = format!("{:#}", run(args(&d, "40,50,24,16")).unwrap_err());
+        assert!(e.contains("frame 2") && e.contains("100x80"), "{e}");
+        let mut a = args(&d, "40,50,24,16");
+        a.tracker = "nope".into();
+        let e = format!("{:#}", run(a).unwrap_err());
+        assert!(e.contains("--tracker nope"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
