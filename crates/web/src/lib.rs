@@ -45,12 +45,12 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8787";
 #[derive(Debug, thiserror::Error)]
 pub enum WebError {
     /// The address could not be resolved or bound.
-    #[error("web: cannot listen on {addr}: {source}")]
+    #[error("web: cannot listen on {addr}: {error}")]
     Bind {
         /// The address as given.
         addr: String,
         /// Why.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The server's runtime or thread could not be started.
     #[error("web: cannot start the server thread: {0}")]
@@ -195,9 +195,9 @@ impl WebSink {
     /// Binds `cfg.addr` (an error names the address) and starts serving on a
     /// new thread.
     pub fn start(cfg: WebConfig) -> Result<WebSink, WebError> {
-        let bind_err = |source| WebError::Bind {
+        let bind_err = |error| WebError::Bind {
             addr: cfg.addr.clone(),
-            source,
+            error,
         };
         let listener = std::net::TcpListener::bind(cfg.addr.as_str()).map_err(bind_err)?;
         listener.set_nonblocking(true).map_err(bind_err)?;
