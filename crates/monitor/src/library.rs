@@ -9,6 +9,21 @@ use image::GrayImage;
 use crate::geometry::{is_convex, Quad};
 use crate::MonitorError;
 
+/// References whose longer side is at least this many pixels skip SIFT's 2×
+/// first octave even when the options ask for it (as frames do at the default
+/// `sift.upsample_below_px`): on a full-frame 1280×720 reference the doubled
+/// octave alone is a 2560×1440 pyramid of about 160 MB for little gain.
+pub const REFERENCE_UPSAMPLE_BELOW_PX: u32 = 800;
+
+/// The SIFT options for one reference image of size `w`×`h`.
+pub fn reference_params_for(params: &SiftParams, w: u32, h: u32) -> SiftParams {
+    let mut p = params.clone();
+    if w.max(h) >= REFERENCE_UPSAMPLE_BELOW_PX {
+        p.upsample = false;
+    }
+    p
+}
+
 /// Fewest keypoints a reference must have to be usable.
 pub const MIN_REFERENCE_KEYPOINTS: usize = 8;
 
@@ -98,7 +113,11 @@ impl ReferenceLibrary {
                 return None;
             }
             let h = hashes.iter().find(|(j, _)| *j == i).map(|(_, h)| *h)?;
-            let key = cache_key(h, img, params);
+            let key = cache_key(
+                h,
+                img,
+                &reference_params_for(params, img.width(), img.height()),
+            );
             Some(cache_dir.join(format!("{key:016x}.sift")))
         })?;
         lib.problems.splice(0..0, problems);
@@ -138,6 +157,7 @@ impl ReferenceLibrary {
         cache_path: impl Fn(usize, &GrayImage) -> Option<PathBuf>,
     ) -> Result<ReferenceLibrary, MonitorError> {
         let mut sift = Sift::new(params.clone());
+        let mut sift_large = Sift::new(reference_params_for(params, u32::MAX, u32::MAX));
         let mut references = Vec::new();
         let mut problems = Vec::new();
         let mut from_cache = 0;
@@ -176,7 +196,13 @@ impl ReferenceLibrary {
                     from_cache += 1;
                     f
                 }
-                None => match sift.detect_and_compute(&img, None) {
+                None => match if reference_params_for(params, w, h).upsample != params.upsample {
+                    &mut sift_large
+                } else {
+                    &mut sift
+                }
+                .detect_and_compute(&img, None)
+                {
                     Ok(f) => {
                         if let Some(p) = &path {
                             write_cache(p, &f);
@@ -302,6 +328,17 @@ fn write_cache(path: &Path, f: &Features) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn large_references_skip_the_doubled_octave() {
+        let p = SiftParams {
+            upsample: true,
+            ..SiftParams::default()
+        };
+        assert!(reference_params_for(&p, 640, 360).upsample);
+        assert!(!reference_params_for(&p, 1280, 720).upsample);
+        assert!(!reference_params_for(&p, 300, 900).upsample);
+    }
 
     #[test]
     fn cache_round_trip() {
