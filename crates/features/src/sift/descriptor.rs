@@ -242,6 +242,20 @@ unsafe fn bins_avx2(
     bins_impl(ori, bins_per_deg, a, b, o, m, idx)
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma")]
+unsafe fn bins_avx512(
+    ori: f32,
+    bins_per_deg: f32,
+    a: &mut [f32],
+    b: &mut [f32],
+    o: &mut [f32],
+    m: &mut [f32],
+    idx: &mut [u32],
+) {
+    bins_impl(ori, bins_per_deg, a, b, o, m, idx)
+}
+
 /// For each sample, replaces the grid coordinates `a`, `b` and the orientation `o`
 /// (degrees) by their fractional parts in histogram bins, writes the cell index of the
 /// lower corner into `idx`, and zeroes `m` where the cell is outside the grid.
@@ -254,6 +268,12 @@ fn bins(
     m: &mut [f32],
     idx: &mut [u32],
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if super::scalespace::has_avx512() {
+        // SAFETY: AVX-512 F/VL/BW/DQ, AVX2 and FMA are available (checked at run time).
+        unsafe { bins_avx512(ori, bins_per_deg, a, b, o, m, idx) };
+        return;
+    }
     #[cfg(target_arch = "x86_64")]
     if super::scalespace::has_avx2_fma() {
         // SAFETY: AVX2 and FMA are available (checked at run time).

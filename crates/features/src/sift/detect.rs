@@ -134,7 +134,26 @@ unsafe fn row_mask_avx2(
     row_mask_impl(prev, cur, next, r, thr, mask)
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2")]
+unsafe fn row_mask_avx512(
+    prev: &Plane,
+    cur: &Plane,
+    next: &Plane,
+    r: usize,
+    thr: f32,
+    mask: &mut [u8],
+) {
+    row_mask_impl(prev, cur, next, r, thr, mask)
+}
+
 fn row_mask(prev: &Plane, cur: &Plane, next: &Plane, r: usize, thr: f32, mask: &mut [u8]) {
+    #[cfg(target_arch = "x86_64")]
+    if super::scalespace::has_avx512() {
+        // SAFETY: AVX-512 F/VL/BW/DQ and AVX2 are available (checked at run time).
+        unsafe { row_mask_avx512(prev, cur, next, r, thr, mask) };
+        return;
+    }
     #[cfg(target_arch = "x86_64")]
     if super::scalespace::has_avx2_fma() {
         // SAFETY: AVX2 is available (checked at run time).
@@ -168,8 +187,19 @@ pub(crate) fn scan_layer(
     for r in r0..r1 {
         // mask[k] is column k + 1.
         row_mask(prev, cur, next, r, thr, &mut mask);
-        for c in IMG_BORDER..w - IMG_BORDER {
-            if mask[c - 1] == 0 {
+        // Skip runs of zeros eight flags at a time (most columns are not extrema).
+        let flags = &mask[IMG_BORDER - 1..w - IMG_BORDER - 1];
+        let mut i = 0;
+        while i < flags.len() {
+            if let Some(chunk) = flags.get(i..i + 8) {
+                if chunk.iter().fold(0u8, |a, &b| a | b) == 0 {
+                    i += 8;
+                    continue;
+                }
+            }
+            let c = i + IMG_BORDER;
+            i += 1;
+            if flags[c - IMG_BORDER] == 0 {
                 continue;
             }
             debug_assert!(is_extremum(prev, cur, next, r, c, cur.data[r * w + c]));

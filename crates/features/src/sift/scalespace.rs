@@ -92,41 +92,50 @@ pub(crate) fn upsample2x(src: &Plane, dst: &mut Plane) {
     let (w, h) = (src.w, src.h);
     let (dw, dh) = (w * 2, h * 2);
     dst.reshape(dw, dh);
-    // Horizontal taps: dst x = 2i -> 0.25*src(i-1) + 0.75*src(i); 2i+1 -> 0.75 src(i) + 0.25 src(i+1).
-    let mut hrow_a = vec![0f32; dw];
-    let mut hrow_b = vec![0f32; dw];
+    if w == 0 || h == 0 {
+        return;
+    }
+    // Horizontal taps: dst x = 2i -> 0.25*src(i-1) + 0.75*src(i); 2i+1 -> 0.75 src(i) + 0.25 src(i+1),
+    // clamped at both ends. Branch-free inside so that it vectorises.
     let hup = |row: &[f32], out: &mut [f32]| {
-        for i in 0..w {
-            let c = row[i];
-            let l = row[i.saturating_sub(1)];
-            let r = row[(i + 1).min(w - 1)];
-            out[2 * i] = if i == 0 { c } else { 0.25 * l + 0.75 * c };
-            out[2 * i + 1] = if i + 1 >= w { c } else { 0.75 * c + 0.25 * r };
+        let row = &row[..w];
+        let out = &mut out[..2 * w];
+        out[0] = row[0];
+        out[2 * w - 1] = row[w - 1];
+        for i in 1..w {
+            out[2 * i] = 0.25 * row[i - 1] + 0.75 * row[i];
+            out[2 * i - 1] = 0.75 * row[i - 1] + 0.25 * row[i];
         }
     };
+    // Each source row is upsampled horizontally once: `prev`, `cur`, `next` hold rows
+    // y - 1, y, y + 1 (clamped).
+    let mut prev = vec![0f32; dw];
+    let mut cur = vec![0f32; dw];
+    let mut next = vec![0f32; dw];
+    hup(src.row(0), &mut cur);
+    prev.copy_from_slice(&cur);
     for y in 0..h {
+        if y + 1 < h {
+            hup(src.row(y + 1), &mut next);
+        }
         // Rows 2y and 2y+1 mix src rows (y-1, y) and (y, y+1).
-        hup(src.row(y), &mut hrow_a);
-        let ya = y.saturating_sub(1);
-        let yb = (y + 1).min(h - 1);
-        hup(src.row(ya), &mut hrow_b);
-        let top = &mut dst.data[2 * y * dw..(2 * y + 1) * dw];
+        let (top, bot) = dst.data[2 * y * dw..(2 * y + 2) * dw].split_at_mut(dw);
         if y == 0 {
-            top.copy_from_slice(&hrow_a);
+            top.copy_from_slice(&cur);
         } else {
-            for ((t, &c), &p) in top.iter_mut().zip(&hrow_a).zip(&hrow_b) {
+            for ((t, &c), &p) in top.iter_mut().zip(&cur).zip(&prev) {
                 *t = 0.25 * p + 0.75 * c;
             }
         }
-        hup(src.row(yb), &mut hrow_b);
-        let bot = &mut dst.data[(2 * y + 1) * dw..(2 * y + 2) * dw];
         if y + 1 >= h {
-            bot.copy_from_slice(&hrow_a);
+            bot.copy_from_slice(&cur);
         } else {
-            for ((t, &c), &n) in bot.iter_mut().zip(&hrow_a).zip(&hrow_b) {
+            for ((t, &c), &n) in bot.iter_mut().zip(&cur).zip(&next) {
                 *t = 0.75 * c + 0.25 * n;
             }
         }
+        std::mem::swap(&mut prev, &mut cur);
+        std::mem::swap(&mut cur, &mut next);
     }
 }
 
@@ -205,16 +214,52 @@ fn hpass_block<const FMA: bool, const B: usize>(tmp: &[f32], k: &[f32], x: usize
     out[x..x + B].copy_from_slice(&acc);
 }
 
-/// One output row of the separable blur: vertical pass of `src` rows into `tmp`
-/// (padded by `r` each side), reflect-101 padding, then horizontal pass into `out`.
+/// Vertical pass of `B` lanes at column `x` for the two output rows `y` and `y + 1` at
+/// once: `up[i]` is the offset of input row `y − i`, `dn[i]` that of row `y + 1 + i`
+/// (reflected). Row `y` pairs `(y − i, y + i) = (up[i], dn[i − 1])`, row `y + 1` pairs
+/// `(up[i − 1], dn[i])`: every input row is fetched once for both outputs (half the
+/// cache traffic of two single-row passes), with the same sums in the same order.
 #[inline(always)]
-fn blur_row<const FMA: bool>(
+fn vpass2_block<const FMA: bool, const B: usize>(
+    data: &[f32],
+    up: &[usize],
+    dn: &[usize],
+    k: &[f32],
+    x: usize,
+    t0: &mut [f32],
+    t1: &mut [f32],
+) {
+    let mut a0 = [0f32; B];
+    let mut a1 = [0f32; B];
+    let k0 = k[0];
+    let mut pu = &data[up[0] + x..][..B];
+    let mut pd = &data[dn[0] + x..][..B];
+    for l in 0..B {
+        a0[l] = k0 * pu[l];
+        a1[l] = k0 * pd[l];
+    }
+    for ((&ki, &u), &d) in k.iter().zip(up).zip(dn).skip(1) {
+        let u = &data[u + x..][..B];
+        let d = &data[d + x..][..B];
+        for l in 0..B {
+            a0[l] = mul_add::<FMA>(a0[l], ki, u[l] + pd[l]);
+            a1[l] = mul_add::<FMA>(a1[l], ki, pu[l] + d[l]);
+        }
+        pu = u;
+        pd = d;
+    }
+    t0[x..x + B].copy_from_slice(&a0);
+    t1[x..x + B].copy_from_slice(&a1);
+}
+
+/// Vertical pass of one output row `y` into `t` (`w` values).
+#[inline(always)]
+fn vpass_row<const FMA: bool, const B: usize>(
     src: &Plane,
     y: usize,
     k: &[f32],
-    tmp: &mut [f32],
     offs: &mut Vec<(usize, usize)>,
-    out: &mut [f32],
+    t: &mut [f32],
 ) {
     let w = src.w;
     let r = k.len() - 1;
@@ -227,33 +272,79 @@ fn blur_row<const FMA: bool>(
     let data = &src.data[..];
     let centre = y * w;
     let k0 = k[0];
-    // Vertical pass into tmp[r .. r + w].
-    {
-        let t = &mut tmp[r..r + w];
-        let mut x = 0;
-        while x + BLOCK <= w {
-            vpass_block::<FMA, BLOCK>(data, centre, offs, k, x, t);
-            x += BLOCK;
-        }
-        while x + BLOCK_TAIL <= w {
-            vpass_block::<FMA, BLOCK_TAIL>(data, centre, offs, k, x, t);
-            x += BLOCK_TAIL;
-        }
-        while x < w {
-            let mut acc = k0 * data[centre + x];
-            for (i, &(u, d)) in offs.iter().enumerate() {
-                acc = mul_add::<FMA>(acc, k[i + 1], data[u + x] + data[d + x]);
-            }
-            t[x] = acc;
-            x += 1;
-        }
+    let mut x = 0;
+    while x + B <= w {
+        vpass_block::<FMA, B>(data, centre, offs, k, x, t);
+        x += B;
     }
-    // Reflect-101 padding.
+    while x + BLOCK_TAIL <= w {
+        vpass_block::<FMA, BLOCK_TAIL>(data, centre, offs, k, x, t);
+        x += BLOCK_TAIL;
+    }
+    while x < w {
+        let mut acc = k0 * data[centre + x];
+        for (i, &(u, d)) in offs.iter().enumerate() {
+            acc = mul_add::<FMA>(acc, k[i + 1], data[u + x] + data[d + x]);
+        }
+        t[x] = acc;
+        x += 1;
+    }
+}
+
+/// Vertical pass of output rows `y` and `y + 1` into `t0` and `t1`.
+#[inline(always)]
+fn vpass_rows2<const FMA: bool, const B: usize>(
+    src: &Plane,
+    y: usize,
+    k: &[f32],
+    up: &mut Vec<usize>,
+    dn: &mut Vec<usize>,
+    t0: &mut [f32],
+    t1: &mut [f32],
+) {
+    let w = src.w;
+    let r = k.len() - 1;
+    up.clear();
+    dn.clear();
+    for i in 0..=r {
+        up.push(reflect101(y as isize - i as isize, src.h) * w);
+        dn.push(reflect101((y + 1 + i) as isize, src.h) * w);
+    }
+    let data = &src.data[..];
+    let mut x = 0;
+    while x + B <= w {
+        vpass2_block::<FMA, B>(data, up, dn, k, x, t0, t1);
+        x += B;
+    }
+    while x + BLOCK_TAIL <= w {
+        vpass2_block::<FMA, BLOCK_TAIL>(data, up, dn, k, x, t0, t1);
+        x += BLOCK_TAIL;
+    }
+    let k0 = k[0];
+    while x < w {
+        let mut a0 = k0 * data[up[0] + x];
+        let mut a1 = k0 * data[dn[0] + x];
+        for i in 1..=r {
+            a0 = mul_add::<FMA>(a0, k[i], data[up[i] + x] + data[dn[i - 1] + x]);
+            a1 = mul_add::<FMA>(a1, k[i], data[up[i - 1] + x] + data[dn[i] + x]);
+        }
+        t0[x] = a0;
+        t1[x] = a1;
+        x += 1;
+    }
+}
+
+/// Reflect-101 padding of `tmp` (`r` each side of the `w` values at `tmp[r..]`), then the
+/// horizontal pass into `out`.
+#[inline(always)]
+fn hpass_row<const FMA: bool>(tmp: &mut [f32], w: usize, k: &[f32], out: &mut [f32]) {
+    let r = k.len() - 1;
+    let k0 = k[0];
     for i in 1..=r {
         tmp[r - i] = tmp[r + reflect101(-(i as isize), w)];
         tmp[r + w - 1 + i] = tmp[r + reflect101((w - 1 + i) as isize, w)];
     }
-    // Horizontal pass.
+    let tmp = &tmp[..];
     let mut x = 0;
     while x + BLOCK <= w {
         hpass_block::<FMA, BLOCK>(tmp, k, x, out);
@@ -273,39 +364,50 @@ fn blur_row<const FMA: bool>(
     }
 }
 
-/// Blurs rows `y0..` of `src` into `out`; with `dog`, also writes `out − src` there
-/// (the difference of Gaussians while the row is in cache).
+/// `dog = out − src` for one row.
 #[inline(always)]
-fn blur_rows_impl<const FMA: bool>(
+fn dog_row(out: &[f32], src: &[f32], dog: &mut [f32]) {
+    for ((d, &a), &b) in dog.iter_mut().zip(out).zip(src) {
+        *d = a - b;
+    }
+}
+
+/// Blurs rows `y0..` of `src` into `out` (two rows per vertical pass, `B` lanes per
+/// block); with `dog`, also writes `out − src` there (the difference of Gaussians while
+/// the row is in cache).
+#[inline(always)]
+fn blur_rows_impl<const FMA: bool, const B: usize>(
     src: &Plane,
     y0: usize,
     k: &[f32],
     out: &mut [f32],
-    dog: Option<&mut [f32]>,
+    mut dog: Option<&mut [f32]>,
 ) {
     let w = src.w;
     let r = k.len() - 1;
-    let mut tmp = vec![0f32; w + 2 * r];
+    let n = out.len() / w.max(1);
+    let mut tmp0 = vec![0f32; w + 2 * r];
+    let mut tmp1 = vec![0f32; w + 2 * r];
     let mut offs = Vec::with_capacity(r);
-    match dog {
-        Some(dog) => {
-            for (j, (row, drow)) in out
-                .chunks_exact_mut(w)
-                .zip(dog.chunks_exact_mut(w))
-                .enumerate()
-            {
-                blur_row::<FMA>(src, y0 + j, k, &mut tmp, &mut offs, row);
-                let s = src.row(y0 + j);
-                for ((d, &a), &b) in drow.iter_mut().zip(row.iter()).zip(s) {
-                    *d = a - b;
-                }
+    let (mut up, mut dn) = (Vec::with_capacity(r + 1), Vec::with_capacity(r + 1));
+    let mut j = 0;
+    while j < n {
+        let y = y0 + j;
+        let rows = if j + 1 < n { 2 } else { 1 };
+        if rows == 2 {
+            let (t0, t1) = (&mut tmp0[r..r + w], &mut tmp1[r..r + w]);
+            vpass_rows2::<FMA, B>(src, y, k, &mut up, &mut dn, t0, t1);
+        } else {
+            vpass_row::<FMA, B>(src, y, k, &mut offs, &mut tmp0[r..r + w]);
+        }
+        for (q, tmp) in [&mut tmp0, &mut tmp1].into_iter().take(rows).enumerate() {
+            let row = &mut out[(j + q) * w..(j + q + 1) * w];
+            hpass_row::<FMA>(tmp, w, k, row);
+            if let Some(d) = dog.as_deref_mut() {
+                dog_row(row, src.row(y + q), &mut d[(j + q) * w..(j + q + 1) * w]);
             }
         }
-        None => {
-            for (j, row) in out.chunks_exact_mut(w).enumerate() {
-                blur_row::<FMA>(src, y0 + j, k, &mut tmp, &mut offs, row);
-            }
-        }
+        j += rows;
     }
 }
 
@@ -318,11 +420,23 @@ unsafe fn blur_rows_avx2(
     out: &mut [f32],
     dog: Option<&mut [f32]>,
 ) {
-    blur_rows_impl::<true>(src, y0, k, out, dog)
+    blur_rows_impl::<true, 32>(src, y0, k, out, dog)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma")]
+unsafe fn blur_rows_avx512(
+    src: &Plane,
+    y0: usize,
+    k: &[f32],
+    out: &mut [f32],
+    dog: Option<&mut [f32]>,
+) {
+    blur_rows_impl::<true, BLOCK>(src, y0, k, out, dog)
 }
 
 fn blur_rows_generic(src: &Plane, y0: usize, k: &[f32], out: &mut [f32], dog: Option<&mut [f32]>) {
-    blur_rows_impl::<false>(src, y0, k, out, dog)
+    blur_rows_impl::<false, 32>(src, y0, k, out, dog)
 }
 
 /// Whether the AVX2 + FMA kernels can run here.
@@ -338,7 +452,35 @@ pub(crate) fn has_avx2_fma() -> bool {
     }
 }
 
+/// Whether the AVX-512 (F, VL, BW, DQ) kernels can run here; the environment variable
+/// `GLIDEPATH_NO_AVX512` (any value) turns them off, to measure the AVX2 path.
+#[inline]
+pub(crate) fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        static OK: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *OK.get_or_init(|| {
+            std::env::var_os("GLIDEPATH_NO_AVX512").is_none()
+                && has_avx2_fma()
+                && std::is_x86_feature_detected!("avx512f")
+                && std::is_x86_feature_detected!("avx512vl")
+                && std::is_x86_feature_detected!("avx512bw")
+                && std::is_x86_feature_detected!("avx512dq")
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 fn blur_rows(src: &Plane, y0: usize, k: &[f32], out: &mut [f32], dog: Option<&mut [f32]>) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx512() {
+        // SAFETY: the CPU supports these AVX-512 subsets, AVX2 and FMA (checked at run time).
+        unsafe { blur_rows_avx512(src, y0, k, out, dog) };
+        return;
+    }
     #[cfg(target_arch = "x86_64")]
     if has_avx2_fma() {
         // SAFETY: the CPU supports AVX2 and FMA (checked at run time just above).

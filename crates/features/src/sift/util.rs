@@ -80,8 +80,20 @@ unsafe fn grad_avx2(dx: &[f32], dy: &[f32], warg: &[f32], ori: &mut [f32], wmag:
     grad_impl(dx, dy, warg, ori, wmag)
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma")]
+unsafe fn grad_avx512(dx: &[f32], dy: &[f32], warg: &[f32], ori: &mut [f32], wmag: &mut [f32]) {
+    grad_impl(dx, dy, warg, ori, wmag)
+}
+
 /// For each sample: orientation (degrees, [0, 360)) and magnitude × `exp(warg)`.
 pub(crate) fn gradients(dx: &[f32], dy: &[f32], warg: &[f32], ori: &mut [f32], wmag: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if super::scalespace::has_avx512() {
+        // SAFETY: AVX-512 F/VL/BW/DQ, AVX2 and FMA are available (checked at run time).
+        unsafe { grad_avx512(dx, dy, warg, ori, wmag) };
+        return;
+    }
     #[cfg(target_arch = "x86_64")]
     if super::scalespace::has_avx2_fma() {
         // SAFETY: AVX2 and FMA are available (checked at run time).
