@@ -3,7 +3,7 @@
 //! `adjustLocalExtrema`).
 
 use super::params::{IMG_BORDER, MAX_INTERP_STEPS};
-use super::scalespace::{Plane, Pyramid};
+use super::scalespace::{dog_row, Pyramid};
 
 /// A refined extremum in its octave.
 #[derive(Debug, Clone, Copy)]
@@ -42,46 +42,17 @@ impl DetectParams {
     }
 }
 
-#[cfg_attr(not(debug_assertions), allow(dead_code))]
-#[inline]
-fn is_extremum(prev: &Plane, cur: &Plane, next: &Plane, r: usize, c: usize, val: f32) -> bool {
-    let w = cur.w;
-    let i = r * w + c;
-    let rows = [i - w, i, i + w];
-    if val > 0.0 {
-        for &b in &rows {
-            for j in [b - 1, b, b + 1] {
-                if val < cur.data[j] || val < prev.data[j] || val < next.data[j] {
-                    return false;
-                }
-            }
-        }
-        true
-    } else {
-        for &b in &rows {
-            for j in [b - 1, b, b + 1] {
-                if val > cur.data[j] || val > prev.data[j] || val > next.data[j] {
-                    return false;
-                }
-            }
-        }
-        true
-    }
-}
-
 /// Flags (1) the columns `c` of row `r` whose value beats the pre-threshold and is a
 /// maximum or minimum of its 26 neighbours; branch-free so that it vectorises.
 #[inline(always)]
-fn row_mask_impl(prev: &Plane, cur: &Plane, next: &Plane, r: usize, thr: f32, mask: &mut [u8]) {
-    let w = cur.w;
+fn row_mask_impl(pr: Rows3, cr: Rows3, nr: Rows3, thr: f32, mask: &mut [u8]) {
+    let w = cr[1].len();
     let n = w - 2;
-    fn rows(p: &Plane, r: usize, w: usize) -> [&[f32]; 3] {
-        [
-            &p.data[(r - 1) * w..r * w],
-            &p.data[r * w..(r + 1) * w],
-            &p.data[(r + 1) * w..(r + 2) * w],
-        ]
+    #[inline(always)]
+    fn fit(r: Rows3<'_>, w: usize) -> Rows3<'_> {
+        [&r[0][..w], &r[1][..w], &r[2][..w]]
     }
+    let (pr, cr, nr) = (fit(pr, w), fit(cr, w), fit(nr, w));
     // Plain compare-and-select max/min (vectorise to one instruction each; DoG values
     // are finite, and a NaN centre fails the threshold tests anyway).
     #[inline(always)]
@@ -100,7 +71,6 @@ fn row_mask_impl(prev: &Plane, cur: &Plane, next: &Plane, r: usize, thr: f32, ma
             b
         }
     }
-    let (pr, cr, nr) = (rows(prev, r, w), rows(cur, r, w), rows(next, r, w));
     let centre = &cr[1][1..1 + n];
     let mask = &mut mask[..n];
     // v ≥ all 27 values (itself included) ⇔ v ≥ their maximum; likewise for the minimum.
@@ -123,88 +93,98 @@ fn row_mask_impl(prev: &Plane, cur: &Plane, next: &Plane, r: usize, thr: f32, ma
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn row_mask_avx2(
-    prev: &Plane,
-    cur: &Plane,
-    next: &Plane,
-    r: usize,
-    thr: f32,
-    mask: &mut [u8],
-) {
-    row_mask_impl(prev, cur, next, r, thr, mask)
+unsafe fn row_mask_avx2(pr: Rows3, cr: Rows3, nr: Rows3, thr: f32, mask: &mut [u8]) {
+    row_mask_impl(pr, cr, nr, thr, mask)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2")]
-unsafe fn row_mask_avx512(
-    prev: &Plane,
-    cur: &Plane,
-    next: &Plane,
-    r: usize,
-    thr: f32,
-    mask: &mut [u8],
-) {
-    row_mask_impl(prev, cur, next, r, thr, mask)
+unsafe fn row_mask_avx512(pr: Rows3, cr: Rows3, nr: Rows3, thr: f32, mask: &mut [u8]) {
+    row_mask_impl(pr, cr, nr, thr, mask)
 }
 
-fn row_mask(prev: &Plane, cur: &Plane, next: &Plane, r: usize, thr: f32, mask: &mut [u8]) {
+fn row_mask(pr: Rows3, cr: Rows3, nr: Rows3, thr: f32, mask: &mut [u8]) {
     #[cfg(target_arch = "x86_64")]
     if super::scalespace::has_avx512() {
         // SAFETY: AVX-512 F/VL/BW/DQ and AVX2 are available (checked at run time).
-        unsafe { row_mask_avx512(prev, cur, next, r, thr, mask) };
+        unsafe { row_mask_avx512(pr, cr, nr, thr, mask) };
         return;
     }
     #[cfg(target_arch = "x86_64")]
     if super::scalespace::has_avx2_fma() {
         // SAFETY: AVX2 is available (checked at run time).
-        unsafe { row_mask_avx2(prev, cur, next, r, thr, mask) };
+        unsafe { row_mask_avx2(pr, cr, nr, thr, mask) };
         return;
     }
-    row_mask_impl(prev, cur, next, r, thr, mask)
+    row_mask_impl(pr, cr, nr, thr, mask)
 }
 
-/// Finds and refines the extrema of DoG layer `layer` of octave `o`, appending to `out`.
-/// Only rows in `rows` (a sub-range of the valid rows) are scanned.
-pub(crate) fn scan_layer(
+/// Three consecutive rows (r − 1, r, r + 1) of one DoG layer.
+type Rows3<'a> = [&'a [f32]; 3];
+
+/// Finds and refines the extrema of every DoG layer of octave `o`, appending to `out`
+/// (row by row, the layers of a row together). Only rows in `rows` (a sub-range of the
+/// octave's rows) are scanned. The DoG rows are computed here from the Gaussian levels
+/// into a three-row ring, so the DoG images are never stored.
+pub(crate) fn scan_octave(
     pyr: &Pyramid,
     o: usize,
-    layer: usize,
     p: &DetectParams,
     rows: std::ops::Range<usize>,
     out: &mut Vec<Extremum>,
 ) {
-    let prev = pyr.d(o, layer - 1);
-    let cur = pyr.d(o, layer);
-    let next = pyr.d(o, layer + 1);
-    let (w, h) = (cur.w, cur.h);
+    let (w, h) = (pyr.g(o, 0).w, pyr.g(o, 0).h);
     if w <= 2 * IMG_BORDER || h <= 2 * IMG_BORDER {
         return;
     }
+    let layers = p.layers;
+    let nd = layers + 2;
     let thr = p.pre_threshold();
     let r0 = rows.start.max(IMG_BORDER);
     let r1 = rows.end.min(h - IMG_BORDER);
+    if r0 >= r1 {
+        return;
+    }
+    // ring[(y % 3) * nd + i] = DoG layer i, row y.
+    let mut ring = vec![0f32; 3 * nd * w];
+    let fill = |ring: &mut [f32], y: usize| {
+        let slot = y % 3;
+        for i in 0..nd {
+            let d = &mut ring[(slot * nd + i) * w..(slot * nd + i + 1) * w];
+            dog_row(pyr.g(o, i + 1).row(y), pyr.g(o, i).row(y), d);
+        }
+    };
+    fill(&mut ring, r0 - 1);
+    fill(&mut ring, r0);
     let mut mask = vec![0u8; w];
     for r in r0..r1 {
-        // mask[k] is column k + 1.
-        row_mask(prev, cur, next, r, thr, &mut mask);
-        // Skip runs of zeros eight flags at a time (most columns are not extrema).
-        let flags = &mask[IMG_BORDER - 1..w - IMG_BORDER - 1];
-        let mut i = 0;
-        while i < flags.len() {
-            if let Some(chunk) = flags.get(i..i + 8) {
-                if chunk.iter().fold(0u8, |a, &b| a | b) == 0 {
-                    i += 8;
+        fill(&mut ring, r + 1);
+        let row_of = |y: usize, i: usize| -> &[f32] {
+            let slot = y % 3;
+            &ring[(slot * nd + i) * w..(slot * nd + i + 1) * w]
+        };
+        for layer in 1..=layers {
+            let three = |i: usize| -> Rows3 { [row_of(r - 1, i), row_of(r, i), row_of(r + 1, i)] };
+            // mask[k] is column k + 1.
+            row_mask(three(layer - 1), three(layer), three(layer + 1), thr, &mut mask);
+            // Skip runs of zeros eight flags at a time (most columns are not extrema).
+            let flags = &mask[IMG_BORDER - 1..w - IMG_BORDER - 1];
+            let mut i = 0;
+            while i < flags.len() {
+                if let Some(chunk) = flags.get(i..i + 8) {
+                    if chunk.iter().fold(0u8, |a, &b| a | b) == 0 {
+                        i += 8;
+                        continue;
+                    }
+                }
+                let c = i + IMG_BORDER;
+                i += 1;
+                if flags[c - IMG_BORDER] == 0 {
                     continue;
                 }
-            }
-            let c = i + IMG_BORDER;
-            i += 1;
-            if flags[c - IMG_BORDER] == 0 {
-                continue;
-            }
-            debug_assert!(is_extremum(prev, cur, next, r, c, cur.data[r * w + c]));
-            if let Some(e) = refine(pyr, o, layer, r, c, p) {
-                out.push(e);
+                if let Some(e) = refine(pyr, o, layer, r, c, p) {
+                    out.push(e);
+                }
             }
         }
     }
@@ -249,14 +229,13 @@ fn refine(
     let (mut r, mut c, mut layer) = (r0 as isize, c0 as isize, layer0 as isize);
     let (mut xi, mut xr, mut xc) = (0f32, 0f32, 0f32);
     let mut converged = false;
-    let w = pyr.d(o, 0).w as isize;
-    let h = pyr.d(o, 0).h as isize;
+    let w = pyr.g(o, 0).w as isize;
+    let h = pyr.g(o, 0).h as isize;
     let b = IMG_BORDER as isize;
     for _ in 0..MAX_INTERP_STEPS {
-        let img = pyr.d(o, layer as usize);
-        let prv = pyr.d(o, layer as usize - 1);
-        let nxt = pyr.d(o, layer as usize + 1);
-        let at = |m: &Plane, y: isize, x: isize| m.data[(y * w + x) as usize];
+        let img = layer as usize;
+        let (prv, nxt) = (img - 1, img + 1);
+        let at = |m: usize, y: isize, x: isize| pyr.dog_at(o, m, (y * w + x) as usize);
         let d_d = [
             (at(img, r, c + 1) - at(img, r, c - 1)) * DERIV,
             (at(img, r + 1, c) - at(img, r - 1, c)) * DERIV,
@@ -295,10 +274,9 @@ fn refine(
     if !converged {
         return None;
     }
-    let img = pyr.d(o, layer as usize);
-    let prv = pyr.d(o, layer as usize - 1);
-    let nxt = pyr.d(o, layer as usize + 1);
-    let at = |m: &Plane, y: isize, x: isize| m.data[(y * w + x) as usize];
+    let img = layer as usize;
+    let (prv, nxt) = (img - 1, img + 1);
+    let at = |m: usize, y: isize, x: isize| pyr.dog_at(o, m, (y * w + x) as usize);
     let d_d = [
         (at(img, r, c + 1) - at(img, r, c - 1)) * DERIV,
         (at(img, r + 1, c) - at(img, r - 1, c)) * DERIV,

@@ -178,27 +178,18 @@ impl Sift {
             contrast_threshold: p.contrast_threshold,
             edge_threshold: p.edge_threshold,
         };
-        // Extrema of every (octave, layer), in a fixed order.
-        let jobs: Vec<(usize, usize, usize, usize)> = (0..pyr.octaves)
+        // Extrema of every octave (row bands when threaded), in a fixed order.
+        let jobs: Vec<(usize, usize, usize)> = (0..pyr.octaves)
             .flat_map(|o| {
-                let hh = pyr.d(o, 0).h;
-                // Split big layers into row bands so threads balance.
-                let band = if par { 64 } else { usize::MAX };
-                (1..=layers).flat_map(move |l| {
-                    (0..hh.div_ceil(band.min(hh.max(1)))).map(move |b| {
-                        (
-                            o,
-                            l,
-                            b * band.min(hh.max(1)),
-                            ((b + 1) * band.min(hh.max(1))).min(hh),
-                        )
-                    })
-                })
+                let hh = pyr.g(o, 0).h;
+                // Split big octaves into row bands so threads balance.
+                let band = if par { 64 } else { hh.max(1) };
+                (0..hh.div_ceil(band)).map(move |b| (o, b * band, ((b + 1) * band).min(hh)))
             })
             .collect();
-        let scan = |&(o, l, r0, r1): &(usize, usize, usize, usize)| {
+        let scan = |&(o, r0, r1): &(usize, usize, usize)| {
             let mut v = Vec::new();
-            detect::scan_layer(pyr, o, l, &dp, r0..r1, &mut v);
+            detect::scan_octave(pyr, o, &dp, r0..r1, &mut v);
             v
         };
         let extrema: Vec<Extremum> = if par {

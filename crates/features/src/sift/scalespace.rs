@@ -366,7 +366,7 @@ fn hpass_row<const FMA: bool>(tmp: &mut [f32], w: usize, k: &[f32], out: &mut [f
 
 /// `dog = out − src` for one row.
 #[inline(always)]
-fn dog_row(out: &[f32], src: &[f32], dog: &mut [f32]) {
+pub(crate) fn dog_row(out: &[f32], src: &[f32], dog: &mut [f32]) {
     for ((d, &a), &b) in dog.iter_mut().zip(out).zip(src) {
         *d = a - b;
     }
@@ -554,8 +554,6 @@ pub(crate) struct Pyramid {
     pub levels: usize,
     /// `octaves × levels` Gaussian images.
     pub gauss: Vec<Plane>,
-    /// `octaves × (levels - 1)` DoG images.
-    pub dog: Vec<Plane>,
     /// Scratch: the float input.
     input: Plane,
     /// Scratch: the upsampled input.
@@ -573,13 +571,14 @@ impl Pyramid {
         &self.gauss[o * self.levels + i]
     }
 
-    /// DoG level `i` of octave `o`.
+    /// DoG level `i` of octave `o` at flat index `k`: level `i + 1` minus level `i` (the
+    /// DoG images are not stored; the extremum scan computes their rows as it goes).
     #[inline]
-    pub fn d(&self, o: usize, i: usize) -> &Plane {
-        &self.dog[o * (self.levels - 1) + i]
+    pub fn dog_at(&self, o: usize, i: usize, k: usize) -> f32 {
+        self.g(o, i + 1).data[k] - self.g(o, i).data[k]
     }
 
-    /// Builds both pyramids from an 8-bit gray image `w × h`.
+    /// Builds the Gaussian pyramid from an 8-bit gray image `w × h`.
     #[allow(clippy::too_many_arguments)]
     pub fn build(
         &mut self,
@@ -636,8 +635,6 @@ impl Pyramid {
         self.octaves = octaves_ok;
         let total = octaves_ok * levels;
         self.gauss.resize_with(total, Plane::default);
-        self.dog
-            .resize_with(octaves_ok * (levels - 1), Plane::default);
         if octaves_ok == 0 {
             return;
         }
@@ -661,14 +658,7 @@ impl Pyramid {
                 if i == 0 {
                     downsample2(&before[(o - 1) * levels + layers], &mut rest[0]);
                 } else {
-                    let dog = &mut self.dog[o * (levels - 1) + i - 1];
-                    blur_dog(
-                        &before[idx - 1],
-                        &mut rest[0],
-                        Some(dog),
-                        &self.kernels[i],
-                        parallel,
-                    );
+                    blur(&before[idx - 1], &mut rest[0], &self.kernels[i], parallel);
                 }
             }
         }
