@@ -166,7 +166,13 @@ pub(crate) fn scan_octave(
         for layer in 1..=layers {
             let three = |i: usize| -> Rows3 { [row_of(r - 1, i), row_of(r, i), row_of(r + 1, i)] };
             // mask[k] is column k + 1.
-            row_mask(three(layer - 1), three(layer), three(layer + 1), thr, &mut mask);
+            row_mask(
+                three(layer - 1),
+                three(layer),
+                three(layer + 1),
+                thr,
+                &mut mask,
+            );
             // Skip runs of zeros eight flags at a time (most columns are not extrema).
             let flags = &mask[IMG_BORDER - 1..w - IMG_BORDER - 1];
             let mut i = 0;
