@@ -6,6 +6,7 @@ use std::time::Instant;
 use anyhow::Context;
 use glidepath_sim::{render_references, render_scenario_in, Profile, SimConfig, Weather};
 
+use crate::inputs::ScenarioArgs;
 use crate::run;
 
 /// Arguments of `glidepath demo`.
@@ -103,21 +104,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Some(dir.join("annotated.mp4"))
         };
         let a = run::Args {
-            scenario: Some(dir.clone()),
+            paths: ScenarioArgs {
+                scenario: Some(dir.clone()),
+                ..Default::default()
+            },
             out: dir.join("results.csv"),
-            config: None,
             decision: Some(args.decision),
             tracker: None,
-            threads: None,
-            video: None,
             telemetry: None,
-            camera: None,
-            refs: None,
-            runway: None,
             annotate,
             fps: base.fps,
             quiet: false,
-            summary_json: None,
             web: Default::default(),
         };
         println!("\n== {} ==", plan[k].0);

@@ -1,18 +1,22 @@
 //! `glidepath live`: the monitor on live telemetry (MAVLink, X-Plane or a
 //! recorded .tlog) and frames (image directory or video file at their real
-//! rate), with the decision sent back to the autopilot. See docs/live.md.
+//! rate, or a network camera: RTSP, RTP/H.264), with the decision sent back
+//! to the autopilot. See docs/live.md.
 
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::{bail, Context};
-use glidepath_io::{read_camera, read_references, read_runway, FrameSource, Scenario};
+use glidepath_io::FrameSource;
 use glidepath_link::decision_out::DecisionOutConfig;
 use glidepath_link::frames::{list_images, Pace};
 use glidepath_link::live::{run_live_with, FailSafe, FrameFeed, LiveOptions};
 use glidepath_link::mission::LandingRule;
+use glidepath_link::stream::parse_stream;
 use glidepath_link::telemetry::{Activation, TelemetryConfig};
-use glidepath_monitor::{Config, DecisionMode, Monitor, ReferenceLibrary, TelemetryMode};
+use glidepath_monitor::{DecisionMode, Monitor, ReferenceLibrary, TelemetryMode};
+
+use crate::inputs::ScenarioArgs;
 
 /// How the monitor is activated.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -43,30 +47,33 @@ pub enum OnSilentArg {
     Abort,
 }
 
+/// RTSP transport.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum RtspTransportArg {
+    /// RTP interleaved on the RTSP TCP connection (works through NAT and firewalls).
+    Tcp,
+    /// RTP over UDP (lower latency on a clean LAN; lost packets are not resent).
+    Udp,
+}
+
 /// Arguments of `glidepath live`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// A scenario directory giving camera.json, refs/, runway.json and the frames.
-    #[arg(long)]
-    pub scenario: Option<PathBuf>,
-    /// camera.json (without --scenario).
-    #[arg(long)]
-    pub camera: Option<PathBuf>,
-    /// refs/ directory (without --scenario).
-    #[arg(long)]
-    pub refs: Option<PathBuf>,
-    /// runway.json (optional).
-    #[arg(long)]
-    pub runway: Option<PathBuf>,
+    /// The scenario, camera, references, frames and monitor settings.
+    #[command(flatten)]
+    pub paths: ScenarioArgs,
     /// A directory of frames (PNG/JPEG, sorted by name), played at --fps.
     #[arg(long)]
     pub frames: Option<PathBuf>,
-    /// An MP4 played at its own timestamps.
-    #[arg(long)]
-    pub video: Option<PathBuf>,
-    /// A network stream (rtsp://…): not supported yet; the command says so.
+    /// A network camera: rtsp://[user:pass@]host[:port]/path, rtp://0.0.0.0:5004 (RTP/H.264 over UDP), or an .sdp file.
     #[arg(long)]
     pub stream: Option<String>,
+    /// RTSP transport for --stream rtsp://…
+    #[arg(long, value_enum, default_value = "tcp")]
+    pub rtsp_transport: RtspTransportArg,
+    /// End the run when the stream gave no picture for this long, seconds (0 = wait forever).
+    #[arg(long, default_value_t = 10.0)]
+    pub stream_timeout: f64,
     /// Frame rate of --frames.
     #[arg(long, default_value_t = 10.0)]
     pub fps: f64,
@@ -133,15 +140,6 @@ pub struct Args {
     /// No frame for this long → STANDBY with a message, seconds.
     #[arg(long, default_value_t = 2.0)]
     pub frame_timeout: f64,
-    /// glidepath.toml with monitor settings.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// SIFT worker threads (overrides the config).
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Write the run summary as JSON here.
-    #[arg(long)]
-    pub summary_json: Option<PathBuf>,
     /// The operator view.
     #[command(flatten)]
     pub web: crate::web::WebArgs,
@@ -149,39 +147,41 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if let Some(url) = &args.stream {
-        bail!(
-            "--stream {url}: network streams (RTSP, RTP/H.264) are not supported yet; \
-             record to MP4 and use --video, or write frames to a directory and use --frames"
-        );
+    let given = [
+        args.frames.is_some(),
+        args.paths.video.is_some(),
+        args.stream.is_some(),
+    ];
+    if given.iter().filter(|&&g| g).count() > 1 {
+        bail!("give one of --frames, --video and --stream");
     }
     // Camera, references, runway and frames.
-    let (camera, refs_dir, runway, scenario_frames) = match &args.scenario {
-        Some(dir) => {
-            let s = Scenario::open(dir).with_context(|| format!("scenario {}", dir.display()))?;
-            (s.camera, s.dir.join("refs"), s.runway, Some(s.frames))
-        }
-        None => {
-            let (Some(cam), Some(refs)) = (&args.camera, &args.refs) else {
-                bail!("give --scenario DIR, or --camera and --refs");
-            };
-            let runway = args.runway.as_deref().map(read_runway).transpose()?;
-            (read_camera(cam)?, refs.clone(), runway, None)
-        }
-    };
-    let frames = match (&args.frames, &args.video, scenario_frames) {
-        (Some(d), None, _) => FrameFeed::Images {
+    let inputs = args.paths.resolve()?;
+    let frames = match (&args.frames, &args.stream, inputs.frames.clone()) {
+        (Some(d), _, _) => FrameFeed::Images {
             paths: list_images(d)?,
             fps: args.fps,
         },
-        (None, Some(v), _) => FrameFeed::Video(v.clone()),
-        (None, None, Some(FrameSource::Images(p))) => FrameFeed::Images {
+        (_, Some(s), _) => {
+            if args.replay {
+                bail!("--replay is for recorded frames; a stream arrives in real time");
+            }
+            if args.stream_timeout.is_nan() || args.stream_timeout < 0.0 {
+                bail!("--stream-timeout must be 0 or more seconds");
+            }
+            FrameFeed::Stream {
+                source: parse_stream(s, matches!(args.rtsp_transport, RtspTransportArg::Tcp))?,
+                timeout_s: args.stream_timeout,
+            }
+        }
+        (_, _, Some(FrameSource::Images(p))) => FrameFeed::Images {
             paths: p,
             fps: args.fps,
         },
-        (None, None, Some(FrameSource::Video(v))) => FrameFeed::Video(v),
-        (Some(_), Some(_), _) => bail!("give --frames or --video, not both"),
-        (None, None, None) => bail!("no frames: give --frames DIR, --video FILE or --scenario DIR"),
+        (_, _, Some(FrameSource::Video(v))) => FrameFeed::Video(v),
+        (None, None, None) => {
+            bail!("no frames: give --frames DIR, --video FILE, --stream URL or a scenario")
+        }
     };
     if !(args.fps > 0.0 && args.fps <= 1000.0) {
         bail!("--fps {} out of range (0, 1000]", args.fps);
@@ -194,6 +194,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.tlog.is_some() && (args.mavlink.is_some() || args.xplane.is_some()) {
         bail!("--tlog replays recorded telemetry; do not combine it with --mavlink or --xplane");
     }
+    let runway = inputs.runway.clone();
     let activation = match args.activate {
         ActivateArg::Mission => {
             if args.xplane.is_some() && args.mavlink.is_none() {
@@ -215,31 +216,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
 
     // The monitor.
-    let mut cfg = match &args.config {
-        Some(p) => Config::from_toml_file(p)?,
-        None => Config::default(),
-    };
-    if let Some(n) = args.threads {
-        if n == 0 {
-            bail!("--threads must be at least 1");
+    let live_links = sources.iter().any(|&s| s);
+    let cfg = args.paths.load_config(|cfg| {
+        if live_links {
+            // Live links: STANDBY until telemetry says the landing is on.
+            cfg.telemetry.mode = TelemetryMode::Required;
+            cfg.telemetry.timeout_s = args.stale_after;
         }
-        cfg.threads = n;
-    }
-    if sources.iter().any(|&s| s) {
-        // Live links: STANDBY until telemetry says the landing is on.
-        cfg.telemetry.mode = TelemetryMode::Required;
-        cfg.telemetry.timeout_s = args.stale_after;
-    }
-    let references = read_references(&refs_dir)?;
+    })?;
     let library = ReferenceLibrary::load_with_cache(
-        &refs_dir,
-        &references,
+        &inputs.refs_dir,
+        &inputs.references,
         &cfg.sift.reference_params(cfg.threads),
         cfg.sift.cache,
     )?;
     for p in &library.problems {
         eprintln!("warning: {p}");
     }
+    let camera = inputs.camera.clone();
     let expected_size = Some((camera.width, camera.height));
     let evidence_counter = match cfg.decision.mode {
         DecisionMode::Paper => -1,
@@ -327,7 +321,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         summary.telemetry_other_system,
         summary.bad_packets
     );
-    if let Some(p) = &args.summary_json {
+    if let Some(s) = &summary.stream {
+        let r = &s.rtp;
+        eprintln!(
+            "live: stream {} received, {} pictures decoded, {} decode errors, {} wrong size; RTP {} packets, {} lost, {} late/duplicate, {} bad payloads, {} pictures dropped as damaged, {} skipped waiting for an IDR",
+            s.received,
+            s.pictures,
+            s.decode_errors,
+            s.wrong_size,
+            r.packets,
+            r.lost + s.rtsp_lost,
+            r.late_or_duplicate,
+            r.bad_payloads,
+            r.damaged,
+            r.waiting_for_idr
+        );
+    }
+    if let Some(p) = &args.paths.summary_json {
         std::fs::write(p, serde_json::to_string_pretty(&summary)?)
             .with_context(|| format!("writing {}", p.display()))?;
     }

@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 mod demo;
 mod eval;
+mod inputs;
 mod live;
 mod match_cmd;
 mod refs;

@@ -4,10 +4,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use glidepath_io::{
-    read_camera, read_references, read_runway, read_telemetry, Camera, Decision, FrameSource,
-    ResultWriter, Runway, Scenario, TelemetryRow,
-};
+use glidepath_io::{read_telemetry, Decision, FrameSource, ResultWriter, TelemetryRow};
 use glidepath_monitor::{
     Config, DecisionMode, FrameInput, FrameRecord, Monitor, ReferenceLibrary, TelemetrySample,
     TrackerChoice,
@@ -16,6 +13,8 @@ use glidepath_video::annotate::{draw_overlay, Overlay};
 use glidepath_video::{AnnotateSink, VideoReader};
 use image::RgbImage;
 use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::inputs::ScenarioArgs;
 
 /// The decision rule on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -42,38 +41,21 @@ pub enum TrackerArg {
 /// Arguments of `glidepath run`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// Scenario directory (FORMATS.md); omit it when giving --video with --camera and --refs.
-    pub scenario: Option<PathBuf>,
+    /// The scenario, camera, references, frames and monitor settings.
+    #[command(flatten)]
+    pub paths: ScenarioArgs,
     /// Where to write results.csv.
     #[arg(long)]
     pub out: PathBuf,
-    /// glidepath.toml with monitor settings (unknown keys are an error).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
     /// Decision rule (overrides the config's decision.mode).
     #[arg(long, value_enum)]
     pub decision: Option<DecisionArg>,
     /// Tracker (overrides the config's track.tracker).
     #[arg(long, value_enum)]
     pub tracker: Option<TrackerArg>,
-    /// SIFT worker threads (overrides the config's threads; 1 = one core).
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// An MP4 flight instead of a scenario directory.
-    #[arg(long)]
-    pub video: Option<PathBuf>,
-    /// telemetry.csv for --video (aligned to frames by time).
+    /// telemetry.csv (instead of the scenario's; aligned to frames by time for --video).
     #[arg(long)]
     pub telemetry: Option<PathBuf>,
-    /// camera.json for --video.
-    #[arg(long)]
-    pub camera: Option<PathBuf>,
-    /// refs/ directory for --video.
-    #[arg(long)]
-    pub refs: Option<PathBuf>,
-    /// runway.json for --video (optional).
-    #[arg(long)]
-    pub runway: Option<PathBuf>,
     /// Write annotated frames: a path ending in .mp4 gives a video, anything else a PNG directory.
     #[arg(long)]
     pub annotate: Option<PathBuf>,
@@ -83,9 +65,6 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Also write the summary as JSON here (for bench scripts).
-    #[arg(long)]
-    pub summary_json: Option<PathBuf>,
     /// The operator view.
     #[command(flatten)]
     pub web: crate::web::WebArgs,
@@ -165,7 +144,7 @@ struct FrameItem {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let summary = execute(&args)?;
     print_summary(&summary);
-    if let Some(p) = &args.summary_json {
+    if let Some(p) = &args.paths.summary_json {
         std::fs::write(p, serde_json::to_string_pretty(&summary.to_json())?)
             .with_context(|| format!("writing {}", p.display()))?;
     }
@@ -190,33 +169,22 @@ pub fn print_summary(s: &RunSummary) {
 
 /// Builds the monitor configuration from `--config` and the overrides.
 pub fn load_config(args: &Args) -> anyhow::Result<Config> {
-    let mut cfg = match &args.config {
-        Some(p) => Config::from_toml_file(p)?,
-        None => Config::default(),
-    };
-    if let Some(d) = args.decision {
-        cfg.decision.mode = match d {
-            DecisionArg::Paper => DecisionMode::Paper,
-            DecisionArg::Default => DecisionMode::Default,
-        };
-    }
-    if let Some(t) = args.tracker {
-        cfg.track.tracker = match t {
-            TrackerArg::Csrt => TrackerChoice::Csrt,
-            TrackerArg::Kcf => TrackerChoice::Kcf,
-            TrackerArg::Mosse => TrackerChoice::Mosse,
-            TrackerArg::None => TrackerChoice::None,
-        };
-    }
-    if let Some(n) = args.threads {
-        if n == 0 {
-            bail!("--threads must be at least 1");
+    args.paths.load_config(|cfg| {
+        if let Some(d) = args.decision {
+            cfg.decision.mode = match d {
+                DecisionArg::Paper => DecisionMode::Paper,
+                DecisionArg::Default => DecisionMode::Default,
+            };
         }
-        cfg.threads = n;
-    }
-    cfg.validate()
-        .map_err(|m| anyhow::anyhow!("configuration: {m}"))?;
-    Ok(cfg)
+        if let Some(t) = args.tracker {
+            cfg.track.tracker = match t {
+                TrackerArg::Csrt => TrackerChoice::Csrt,
+                TrackerArg::Kcf => TrackerChoice::Kcf,
+                TrackerArg::Mosse => TrackerChoice::Mosse,
+                TrackerArg::None => TrackerChoice::None,
+            };
+        }
+    })
 }
 
 /// The sample at or just before `t` (telemetry sorted by time), if any.
@@ -246,55 +214,23 @@ pub fn execute_with(
     let cfg = load_config(args)?;
 
     // Inputs.
-    let (camera, runway, refs_dir, references, telemetry, frames_src): (
-        Camera,
-        Option<Runway>,
-        PathBuf,
-        glidepath_io::References,
-        Option<Vec<TelemetryRow>>,
-        FrameSource,
-    ) = match (&args.scenario, &args.video) {
-        (Some(dir), None) => {
-            let sc = Scenario::open(dir)
-                .with_context(|| format!("opening scenario {}", dir.display()))?;
-            let refs_dir = sc.refs_dir();
-            (
-                sc.camera,
-                sc.runway,
-                refs_dir,
-                sc.references,
-                sc.telemetry,
-                sc.frames,
-            )
-        }
-        (None, Some(video)) => {
-            let camera_path = args
-                .camera
-                .as_ref()
-                .context("--video needs --camera camera.json")?;
-            let refs_dir = args.refs.clone().context("--video needs --refs DIR")?;
-            let camera = read_camera(camera_path)?;
-            let references = read_references(&refs_dir)?;
-            let runway = args.runway.as_deref().map(read_runway).transpose()?;
-            let telemetry = args.telemetry.as_deref().map(read_telemetry).transpose()?;
-            (
-                camera,
-                runway,
-                refs_dir,
-                references,
-                telemetry,
-                FrameSource::Video(video.clone()),
-            )
-        }
-        (Some(_), Some(_)) => bail!("give either a scenario directory or --video, not both"),
-        (None, None) => bail!("give a scenario directory, or --video with --camera and --refs"),
+    let inputs = args.paths.resolve()?;
+    let Some(frames_src) = inputs.frames.clone() else {
+        bail!("no frames: give a scenario directory, or --video with --camera and --refs");
     };
+    let is_video = matches!(frames_src, FrameSource::Video(_));
+    let telemetry = match &args.telemetry {
+        Some(p) => Some(read_telemetry(p)?),
+        None => inputs.telemetry.clone(),
+    };
+    let camera = inputs.camera.clone();
+    let refs_dir = inputs.refs_dir.clone();
 
     // The reference library, SIFT computed once.
     let t_lib = Instant::now();
     let library = ReferenceLibrary::load_with_cache(
         &refs_dir,
-        &references,
+        &inputs.references,
         &cfg.sift.reference_params(cfg.threads),
         cfg.sift.cache,
     )?;
@@ -302,7 +238,7 @@ pub fn execute_with(
     for p in &library.problems {
         eprintln!("warning: {p}");
     }
-    let mut monitor = Monitor::new(cfg, library, camera.clone(), runway)?;
+    let mut monitor = Monitor::new(cfg, library, camera.clone(), inputs.runway.clone())?;
 
     // Telemetry sorted by time, for alignment.
     let mut tel_sorted = telemetry.clone();
@@ -316,10 +252,7 @@ pub fn execute_with(
         FrameSource::Images(paths) => {
             let n = paths.len() as u64;
             let cam = camera.clone();
-            let camera_path = refs_dir
-                .parent()
-                .map(|p| p.join("camera.json"))
-                .unwrap_or_default();
+            let camera_path = inputs.camera_path.clone();
             let tel = telemetry.clone();
             let it = paths.into_iter().enumerate().map(move |(i, p)| {
                 let index = i as u64;
@@ -413,11 +346,12 @@ pub fn execute_with(
         let sample = match &tel_sorted {
             Some(t) => {
                 // Image scenarios: telemetry row of this frame; video: by time.
-                let by_frame = match &args.video {
-                    None => telemetry
+                let by_frame = if is_video {
+                    None
+                } else {
+                    telemetry
                         .as_ref()
-                        .and_then(|all| row_of_frame(all, item.index)),
-                    Some(_) => None,
+                        .and_then(|all| row_of_frame(all, item.index))
                 };
                 by_frame
                     .or_else(|| sample_at(t, item.time_s))

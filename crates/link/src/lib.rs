@@ -17,12 +17,18 @@
 //! - [`live`]: the live loop around the monitor, with the fail-safe rules.
 //! - [`frames`]: frame sources for live runs (image directory, video file at
 //!   its real rate) behind a keep-latest slot that counts dropped frames.
+//! - [`rtp`]: RTP packets and the H.264 depacketizer (RFC 6184: single NAL
+//!   unit, STAP-A, FU-A), with the loss policy.
+//! - [`stream`]: network cameras as a frame source: RTP/H.264 over UDP, an SDP
+//!   file, or RTSP (the `retina` client), decoded by OpenH264.
 
 pub mod conn;
 pub mod decision_out;
 pub mod frames;
 pub mod live;
 pub mod mission;
+pub mod rtp;
+pub mod stream;
 pub mod telemetry;
 pub mod tlog;
 pub mod xplane;
@@ -48,6 +54,14 @@ pub enum LinkError {
         what: String,
         /// The error.
         source: std::io::Error,
+    },
+    /// A network stream that gave no usable picture.
+    #[error("no usable video: {message}")]
+    Stream {
+        /// The stream as given (without a password).
+        stream: String,
+        /// What was received and why nothing decoded (names the stream).
+        message: String,
     },
     /// A file that is not what it should be.
     #[error("{path}: {message}")]

@@ -27,6 +27,7 @@ use mavlink::dialects::ardupilotmega::MavMessage;
 use crate::conn::{own_heartbeat, spawn_xplane_listener, Clock, Incoming, MavLink};
 use crate::decision_out::{DecisionLink, DecisionOutConfig, GoAroundStatus, Report};
 use crate::frames::{spawn_image_files, spawn_video, LatestSlot, Pace, Take};
+use crate::stream::{spawn_stream, StreamOptions, StreamSource, StreamStats};
 use crate::telemetry::{Counters, Health, LinkSample, TelemetryConfig, TelemetryState};
 use crate::tlog::{read_tlog, TlogTelemetry};
 use crate::LinkError;
@@ -53,6 +54,13 @@ pub enum FrameFeed {
     },
     /// An MP4 played at its container timestamps.
     Video(PathBuf),
+    /// A network stream (RTP/H.264 over UDP, an SDP file, RTSP).
+    Stream {
+        /// Where from.
+        source: StreamSource,
+        /// End when no picture was decoded for this long, seconds (0: never).
+        timeout_s: f64,
+    },
 }
 
 /// Everything `glidepath live` needs besides the monitor.
@@ -131,6 +139,10 @@ pub struct LiveSummary {
     pub bad_packets: u64,
     /// STATUSTEXT messages sent.
     pub statustexts_sent: u64,
+    /// What the network stream source saw (with `FrameFeed::Stream`).
+    pub stream: Option<StreamStats>,
+    /// Why the frame source ended, when it said.
+    pub frames_end: Option<String>,
 }
 
 /// The monitor's sample from the link's.
@@ -441,6 +453,7 @@ pub fn run_live_with(
     }
 
     let slot = LatestSlot::new();
+    let mut stream_stats = None;
     let producer = match &opts.frames {
         FrameFeed::Images { paths, fps } => spawn_image_files(
             paths.clone(),
@@ -451,6 +464,21 @@ pub fn run_live_with(
             opts.pace,
         ),
         FrameFeed::Video(p) => spawn_video(p.clone(), clock, Arc::clone(&slot), opts.pace)?,
+        FrameFeed::Stream { source, timeout_s } => {
+            let (h, stats) = spawn_stream(
+                source,
+                clock,
+                Arc::clone(&slot),
+                opts.pace,
+                StreamOptions {
+                    timeout_s: *timeout_s,
+                    expected_size: opts.expected_size,
+                },
+            )?;
+            log(&format!("stream: receiving {}", source.describe()));
+            stream_stats = Some(stats);
+            h
+        }
     };
 
     let mut summary = LiveSummary::default();
@@ -596,9 +624,10 @@ pub fn run_live_with(
                 }
             }
             Take::Closed(note) => {
-                if let Some(n) = note {
+                if let Some(n) = &note {
                     log(&format!("frames ended: {n}"));
                 }
+                summary.frames_end = note;
                 break;
             }
         }
@@ -641,6 +670,19 @@ pub fn run_live_with(
     latencies.sort_by(f64::total_cmp);
     summary.latency_ms_p95 = percentile(&latencies, 0.95);
     summary.latency_ms_max = latencies.last().copied().unwrap_or(0.0);
+    summary.stream = stream_stats.map(|s| s.lock().unwrap_or_else(|p| p.into_inner()).clone());
+    if let (FrameFeed::Stream { source, .. }, Some(s)) = (&opts.frames, &summary.stream) {
+        if s.pictures == 0 {
+            // Not one picture: the camera is not there or does not send H.264.
+            return Err(LinkError::Stream {
+                stream: source.describe(),
+                message: summary
+                    .frames_end
+                    .clone()
+                    .unwrap_or_else(|| format!("{}: no picture decoded", source.describe())),
+            });
+        }
+    }
     Ok(summary)
 }
 

@@ -173,6 +173,136 @@ pub fn write_record<W: Write>(
     w.write_all(&encode_v2(header, msg))
 }
 
+/// The autopilot's header in logs written by [`telemetry_to_tlog`].
+const AUTOPILOT: MavHeader = MavHeader {
+    system_id: 1,
+    component_id: 1,
+    sequence: 0,
+};
+
+/// Writes a scenario's telemetry (`telemetry.csv` rows) as a `.tlog`, as an
+/// ArduPlane would log the flight: a HEARTBEAT every second, a mission
+/// (0 home, 1 waypoint, 2 DO_LAND_START, 3 approach waypoint, 4 NAV_LAND, so
+/// the landing sequence is 3..=4), and per row GLOBAL_POSITION_INT, ATTITUDE,
+/// VFR_HUD and MISSION_CURRENT (item 4 where the row is `landing_active`,
+/// else 1). Record times are `epoch_us` plus the row time (written 0.1 ms
+/// early, so a frame at the row's time sees it); video time 0 is the first row.
+pub fn telemetry_to_tlog(rows: &[glidepath_io::TelemetryRow], epoch_us: u64) -> Vec<u8> {
+    use mavlink::dialects::ardupilotmega::{
+        MavAutopilot, MavCmd, MavFrame, MavMissionType, MavModeFlag, MavState, MavType,
+        ATTITUDE_DATA, GLOBAL_POSITION_INT_DATA, HEARTBEAT_DATA, MISSION_COUNT_DATA,
+        MISSION_CURRENT_DATA, MISSION_ITEM_INT_DATA, VFR_HUD_DATA,
+    };
+    let mut out = Vec::new();
+    // Writing to a Vec cannot fail.
+    let mut put = |t_us: u64, msg: &MavMessage| {
+        let _ = write_record(&mut out, t_us, AUTOPILOT, msg);
+    };
+    let t0 = rows.first().map_or(0.0, |r| r.time_s);
+    let at = |time_s: f64| epoch_us + (((time_s - t0) * 1e6).round() as u64).saturating_sub(100);
+    let heartbeat = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+        mavtype: MavType::MAV_TYPE_FIXED_WING,
+        base_mode: MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED
+            | MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED,
+        custom_mode: 10, // AUTO
+        system_status: MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    });
+    put(epoch_us, &heartbeat);
+    let last = rows.last();
+    let (lat, lon) = last.map_or((0, 0), |r| {
+        ((r.lat_deg * 1e7) as i32, (r.lon_deg * 1e7) as i32)
+    });
+    let items = [
+        MavCmd::MAV_CMD_NAV_WAYPOINT,
+        MavCmd::MAV_CMD_NAV_WAYPOINT,
+        MavCmd::MAV_CMD_DO_LAND_START,
+        MavCmd::MAV_CMD_NAV_WAYPOINT,
+        MavCmd::MAV_CMD_NAV_LAND,
+    ];
+    put(
+        epoch_us,
+        &MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: items.len() as u16,
+            target_system: 255,
+            target_component: 190,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            ..Default::default()
+        }),
+    );
+    for (seq, command) in items.into_iter().enumerate() {
+        put(
+            epoch_us,
+            &MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+                seq: seq as u16,
+                command,
+                frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                x: lat,
+                y: lon,
+                target_system: 255,
+                target_component: 190,
+                autocontinue: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                ..Default::default()
+            }),
+        );
+    }
+    let mut next_heartbeat = t0 + 1.0;
+    for r in rows {
+        let t = at(r.time_s);
+        if r.time_s >= next_heartbeat {
+            put(t, &heartbeat);
+            next_heartbeat += 1.0;
+        }
+        let boot_ms = (10_000.0 + (r.time_s - t0) * 1e3).round() as u32;
+        let track = r.track_deg.to_radians();
+        put(
+            t,
+            &MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+                time_boot_ms: boot_ms,
+                lat: (r.lat_deg * 1e7).round() as i32,
+                lon: (r.lon_deg * 1e7).round() as i32,
+                alt: (r.alt_m * 1e3).round() as i32,
+                relative_alt: (r.alt_m * 1e3).round() as i32,
+                vx: (r.ground_speed_mps * track.cos() * 100.0).round() as i16,
+                vy: (r.ground_speed_mps * track.sin() * 100.0).round() as i16,
+                vz: 0,
+                hdg: (r.heading_deg.rem_euclid(360.0) * 100.0).round() as u16,
+            }),
+        );
+        put(
+            t,
+            &MavMessage::ATTITUDE(ATTITUDE_DATA {
+                time_boot_ms: boot_ms,
+                roll: r.roll_deg.to_radians() as f32,
+                pitch: r.pitch_deg.to_radians() as f32,
+                yaw: r.heading_deg.to_radians() as f32,
+                ..Default::default()
+            }),
+        );
+        put(
+            t,
+            &MavMessage::VFR_HUD(VFR_HUD_DATA {
+                groundspeed: r.ground_speed_mps as f32,
+                airspeed: r.ground_speed_mps as f32,
+                alt: r.alt_m as f32,
+                heading: r.heading_deg.rem_euclid(360.0) as i16,
+                ..Default::default()
+            }),
+        );
+        put(
+            t,
+            &MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+                seq: if r.landing_active { 4 } else { 1 },
+                total: items.len() as u16,
+                ..Default::default()
+            }),
+        );
+    }
+    out
+}
+
 /// Replays a log through [`TelemetryState`] on video time.
 ///
 /// Video time `v` seconds is log time `first record + offset_s + v`.
