@@ -633,6 +633,7 @@ fn rtp_loop(
         let idle = d.clock.now_s() - d.last_picture_s;
         if timeout_s > 0.0 && idle > timeout_s {
             dep.flush();
+            d.finish();
             let s = d.stats().clone();
             return if s.pictures == 0 {
                 format!(
@@ -742,6 +743,7 @@ async fn rtsp_session(
                 ));
             }
             Ok(None) => {
+                d.finish();
                 let s = d.stats().clone();
                 return Ok(format!(
                     "{shown}: the server ended the stream after {} pictures",
