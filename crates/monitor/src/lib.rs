@@ -145,7 +145,8 @@ pub struct FrameRecord {
     /// Good (ratio-test) matches of the winning reference.
     pub matches: Option<usize>,
     /// Confidence in [0, 1]: the inlier fraction on detections, the tracker's
-    /// normalised confidence on tracked frames, 0 without a box.
+    /// peak-to-sidelobe ratio mapped to `psr / (psr + 5)` on tracked frames,
+    /// 0 without a box.
     pub confidence: f64,
     /// Distance to the landing point from telemetry (Haversine), metres, or -1.
     pub distance_m: f64,

@@ -526,7 +526,7 @@ impl Monitor {
                     }
                     let clipped = [b[0].max(0.0), b[1].max(0.0), b[2].min(w), b[3].min(h)];
                     if bbox_area(&clipped) >= self.cfg.detect.min_area_px {
-                        tracked = Some((clipped, (o.confidence as f64).clamp(0.0, 1.0)));
+                        tracked = Some((clipped, track_confidence(o.confidence)));
                     } else {
                         self.tracker = None;
                         self.stats.tracker_losses += 1;
@@ -1243,6 +1243,22 @@ fn grow(b: BBox, margin: f64, w: f64, h: f64) -> BBox {
     ]
 }
 
+/// The PSR at which a tracked frame's confidence reads 0.5: the tracker's own
+/// threshold for a confident peak.
+const PSR_HALF_CONFIDENCE: f64 = 5.0;
+
+/// Maps the tracker's peak-to-sidelobe ratio (unbounded, larger is better) to
+/// the record's 0..1 confidence: `psr / (psr + 5)`, so 5 → 0.5, 20 → 0.8.
+/// A non-finite or negative PSR gives 0.
+fn track_confidence(psr: f32) -> f64 {
+    let p = psr as f64;
+    if p.is_finite() && p > 0.0 {
+        p / (p + PSR_HALF_CONFIDENCE)
+    } else {
+        0.0
+    }
+}
+
 fn wrap_deg(a: f64) -> f64 {
     let mut x = a % 360.0;
     if x > 180.0 {
@@ -1256,6 +1272,19 @@ fn wrap_deg(a: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tracked_confidence_is_monotone_in_psr_and_bounded() {
+        assert_eq!(track_confidence(f32::NAN), 0.0);
+        assert_eq!(track_confidence(-3.0), 0.0);
+        assert!((track_confidence(5.0) - 0.5).abs() < 1e-12);
+        let mut last = 0.0;
+        for psr in [0.5f32, 2.0, 5.0, 10.0, 40.0, 1e6] {
+            let c = track_confidence(psr);
+            assert!(c > last && c < 1.0, "{psr} -> {c}");
+            last = c;
+        }
+    }
 
     #[test]
     fn wrap() {
