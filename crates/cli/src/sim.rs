@@ -1,7 +1,9 @@
 //! `glidepath sim`: render a synthetic approach scenario (or the standard suite).
 
 use anyhow::{bail, Context};
-use glidepath_sim::{render_scenario, render_suite, suite_plan, Profile, SimConfig, Weather};
+use glidepath_sim::{
+    render_scenario, render_suite, suite_plan, Profile, SimConfig, Textures, Weather,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -43,6 +45,11 @@ pub struct Args {
     /// Write PNG frames instead of JPEG.
     #[arg(long)]
     pub png: bool,
+    /// Real surface textures: a directory of orthophoto tiles (the UC Merced
+    /// runway class), or `procedural`; default: ../shared/data/ucmerced-runway
+    /// if found, else procedural.
+    #[arg(long)]
+    pub textures: Option<String>,
     /// Render the standard suite into OUT.
     #[arg(long)]
     pub suite: bool,
@@ -110,6 +117,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         runway,
         refs: args.refs,
         png: args.png,
+        textures: match args.textures.as_deref() {
+            None | Some("auto") => Textures::Auto,
+            Some("procedural") => Textures::Procedural,
+            Some(d) => Textures::Dir(PathBuf::from(d)),
+        },
         ..SimConfig::default()
     };
     let v = 1350.0 / cfg.duration().max(1e-9);

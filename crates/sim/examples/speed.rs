@@ -56,9 +56,7 @@ fn main() {
                 sensor: true,
             };
             let img = render_frame(&scene, &spec);
-            let mut buf = Vec::new();
-            let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, p.jpeg_quality);
-            img.write_with_encoder(enc).unwrap();
+            let buf = encode_jpeg(&img, p.jpeg_quality).unwrap();
             buf.len()
         })
         .sum();

@@ -7,6 +7,8 @@
 //! with the exact truth of every frame.
 
 mod camera;
+mod glyphs;
+mod materials;
 mod output;
 mod render;
 mod rng;
@@ -16,9 +18,10 @@ mod traj;
 mod truth;
 
 pub use camera::{body_to_world, camera_to_body, mat_t_vec, mat_vec, Mat3, Pose, View};
+pub use materials::{find_texture_dir, MaterialBank, TextureError, Textures};
 pub use output::{
-    reference_distances, render_references, render_scenario, render_scenario_in, render_suite,
-    suite_plan, truth_of, FrameTruth, SuiteEntry,
+    encode_jpeg, reference_distances, render_references, render_scenario, render_scenario_in,
+    render_suite, suite_plan, truth_of, FrameTruth, SuiteEntry,
 };
 pub use render::{
     render_buffer, render_frame, scene_lights, to_image, FrameSpec, Light, Weather, WeatherParams,
@@ -48,6 +51,9 @@ pub enum SimError {
         /// What went wrong.
         message: String,
     },
+    /// The texture tiles cannot be used.
+    #[error("textures: {0}")]
+    Texture(#[from] TextureError),
     /// Reading or writing a scenario file failed.
     #[error(transparent)]
     Io(#[from] glidepath_io::IoError),
@@ -86,6 +92,8 @@ pub struct SimConfig {
     pub png: bool,
     /// Texture detail.
     pub detail: SceneDetail,
+    /// Where the real surface textures come from.
+    pub textures: Textures,
 }
 
 impl Default for SimConfig {
@@ -105,6 +113,7 @@ impl Default for SimConfig {
             refs: false,
             png: false,
             detail: SceneDetail::default(),
+            textures: Textures::Auto,
         }
     }
 }
@@ -183,11 +192,13 @@ impl SimConfig {
 
     /// Builds the world of this configuration.
     pub fn build_scene(&self) -> Result<Scene, SimError> {
-        Ok(Scene::build(
+        let bank = MaterialBank::load(&self.textures)?;
+        Ok(Scene::build_with(
             self.runway_geom()?,
             self.world_seed(),
             SceneStyle::Textured,
             self.detail,
+            &bank,
         ))
     }
 

@@ -13,6 +13,7 @@ use image::RgbImage;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::fmt::Write as _;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -205,13 +206,29 @@ fn write_truth_csv(path: &Path, rows: &[FrameTruth], scene: &Scene) -> Result<()
     write_text(path, &s)
 }
 
+/// Encodes a frame as baseline JPEG at `quality` (1–100, libjpeg scaling;
+/// 4:2:0 chroma), the sensor model's last step.
+pub fn encode_jpeg(img: &RgbImage, quality: u8) -> Result<Vec<u8>, String> {
+    let (w, h) = img.dimensions();
+    let (w16, h16) = (
+        u16::try_from(w).map_err(|_| format!("width {w} too large for JPEG"))?,
+        u16::try_from(h).map_err(|_| format!("height {h} too large for JPEG"))?,
+    );
+    let mut out = Vec::with_capacity((w * h / 6) as usize);
+    let mut enc = jpeg_encoder::Encoder::new(&mut out, quality.clamp(1, 100));
+    enc.set_sampling_factor(jpeg_encoder::SamplingFactor::F_2_2);
+    enc.encode(img.as_raw(), w16, h16, jpeg_encoder::ColorType::Rgb)
+        .map_err(|e| e.to_string())?;
+    Ok(out)
+}
+
 fn save_image(img: &RgbImage, path: &Path, jpeg_quality: Option<u8>) -> Result<(), SimError> {
     let file = std::fs::File::create(path).map_err(|e| werr(path, e))?;
     let mut w = std::io::BufWriter::new(file);
     match jpeg_quality {
         Some(q) => {
-            let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut w, q);
-            img.write_with_encoder(enc).map_err(|e| werr(path, e))?;
+            let bytes = encode_jpeg(img, q).map_err(|e| werr(path, e))?;
+            w.write_all(&bytes).map_err(|e| werr(path, e))?;
         }
         None => {
             let enc = image::codecs::png::PngEncoder::new_with_quality(
@@ -235,6 +252,7 @@ struct ScenarioJson<'a> {
     frames: usize,
     fps: f64,
     generator: &'a str,
+    textures: &'a str,
 }
 
 /// Writes a scenario into `out_dir`; builds the world from the configuration.
@@ -341,6 +359,7 @@ pub fn render_scenario_in(
             frames: n,
             fps: cfg.fps,
             generator: "glidepath sim",
+            textures: &scene.textures,
         },
     )?;
     Ok(truth)

@@ -299,8 +299,10 @@ fn ground_sample(scene: &Scene, gx: f32, gy: f32, gu: [f32; 2], gv: [f32; 2]) ->
     let reach = ex.max(ey);
     let tex = if size < scene.field_tex.texel() && scene.runway_tex.contains(gx, gy, reach) {
         &scene.runway_tex
-    } else if size < scene.far_tex.texel() && scene.field_tex.contains(gx, gy, reach) {
+    } else if size < scene.mid_tex.texel() && scene.field_tex.contains(gx, gy, reach) {
         &scene.field_tex
+    } else if size < scene.far_tex.texel() && scene.mid_tex.contains(gx, gy, reach) {
+        &scene.mid_tex
     } else if scene.far_tex.contains(gx, gy, 0.0) {
         &scene.far_tex
     } else {
@@ -549,28 +551,48 @@ fn motion_blur(view: &View, open: &View, buf: &mut [Rgb], w: usize, h: usize) {
     const S: usize = 4;
     let gw = w / S + 1;
     let gh = h / S + 1;
-    let grid: Vec<[f64; 2]> = (0..gw * gh)
+    // per node: tap count and the step between taps (f32), precomputed once
+    let grid: Vec<(u32, [f32; 2])> = (0..gw * gh)
         .into_par_iter()
-        .map(|k| flow(((k % gw) * S) as f64, ((k / gw) * S) as f64))
-        .collect();
-    let src = buf.to_vec();
-    buf.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
-        for (i, out) in row.iter_mut().enumerate() {
-            let f = grid[((j + S / 2) / S).min(gh - 1) * gw + ((i + S / 2) / S).min(gw - 1)];
+        .map(|k| {
+            let f = flow(((k % gw) * S) as f64, ((k / gw) * S) as f64);
             let len = f[0].hypot(f[1]);
             if len < 0.7 {
+                (0, [0.0; 2])
+            } else {
+                let n = (len.ceil() as usize).clamp(2, 10);
+                let st = 1.0 / (n - 1) as f64;
+                (n as u32, [(f[0] * st) as f32, (f[1] * st) as f32])
+            }
+        })
+        .collect();
+    let src = buf.to_vec();
+    // positions in 16.16 fixed point; a tap reads the nearest source pixel
+    const ONE: f32 = 65536.0;
+    let (wmax, hmax) = ((w - 1) as i32, (h - 1) as i32);
+    buf.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+        let grow = &grid[((j + S / 2) / S).min(gh - 1) * gw..];
+        for (i, out) in row.iter_mut().enumerate() {
+            let (n, st) = grow[((i + S / 2) / S).min(gw - 1)];
+            if n == 0 {
                 continue;
             }
-            let n = (len.ceil() as usize).clamp(2, 10);
+            // taps from +f/2 to -f/2 around the pixel
+            let half = 0.5 * (n - 1) as f32;
+            let mut x = ((i as f32 + st[0] * half + 0.5) * ONE) as i32;
+            let mut y = ((j as f32 + st[1] * half + 0.5) * ONE) as i32;
+            let (sx, sy) = ((st[0] * ONE) as i32, (st[1] * ONE) as i32);
             let mut acc = [0.0f32; 3];
-            for k in 0..n {
-                let o = k as f64 / (n - 1) as f64 - 0.5;
-                let x = (i as f64 - f[0] * o + 0.5).clamp(0.0, (w - 1) as f64) as usize;
-                let y = (j as f64 - f[1] * o + 0.5).clamp(0.0, (h - 1) as f64) as usize;
-                let c = src[y * w + x];
+            for _ in 0..n {
+                // floor of the position, clamped to the image (>> floors negatives too)
+                let xi = (x >> 16).clamp(0, wmax) as usize;
+                let yi = (y >> 16).clamp(0, hmax) as usize;
+                let c = src[yi * w + xi];
                 acc[0] += c[0];
                 acc[1] += c[1];
                 acc[2] += c[2];
+                x -= sx;
+                y -= sy;
             }
             let inv = 1.0 / n as f32;
             *out = [acc[0] * inv, acc[1] * inv, acc[2] * inv];
@@ -579,36 +601,59 @@ fn motion_blur(view: &View, open: &View, buf: &mut [Rgb], w: usize, h: usize) {
 }
 
 fn rain(buf: &mut [Rgb], w: usize, h: usize, p: &WeatherParams, seed: u64) {
-    // contrast loss towards the mean, then a 3×3 blur
-    let n = buf.len().max(1) as f32;
-    let mut mean = [0.0f32; 3];
-    for c in buf.iter() {
-        mean[0] += c[0];
-        mean[1] += c[1];
-        mean[2] += c[2];
-    }
-    let mean = [mean[0] / n, mean[1] / n, mean[2] / n];
-    let src: Vec<Rgb> = buf
-        .iter()
-        .map(|c| lerp3(*c, mean, p.contrast_loss))
-        .collect();
-    buf.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
-        let j0 = j.saturating_sub(1);
-        let j1 = (j + 1).min(h - 1);
-        for (i, out) in row.iter_mut().enumerate() {
-            let i0 = i.saturating_sub(1);
-            let i1 = (i + 1).min(w - 1);
-            let mut acc = [0.0f32; 3];
-            for (jj, wj) in [(j0, 1.0), (j, 2.0), (j1, 1.0)] {
-                for (ii, wi) in [(i0, 1.0), (i, 2.0), (i1, 1.0)] {
-                    let c = src[jj * w + ii];
-                    let k = wj * wi / 16.0;
-                    acc[0] += c[0] * k;
-                    acc[1] += c[1] * k;
-                    acc[2] += c[2] * k;
+    // contrast loss towards the mean and a 3×3 (1-2-1)² blur; both are
+    // linear with weights summing to one, so the loss is applied after the
+    // blur, fused into its vertical pass. The blur is separable: a
+    // horizontal pass into a scratch buffer, then a vertical one.
+    let mean = {
+        let rows: Vec<[f64; 3]> = buf
+            .par_chunks(w)
+            .map(|r| {
+                let mut m = [0.0f64; 3];
+                for c in r {
+                    m[0] += c[0] as f64;
+                    m[1] += c[1] as f64;
+                    m[2] += c[2] as f64;
                 }
+                m
+            })
+            .collect();
+        let n = buf.len().max(1) as f64;
+        let mut m = [0.0f64; 3];
+        for r in rows {
+            m[0] += r[0];
+            m[1] += r[1];
+            m[2] += r[2];
+        }
+        [(m[0] / n) as f32, (m[1] / n) as f32, (m[2] / n) as f32]
+    };
+    let k = p.contrast_loss;
+    let mut tmp = vec![[0.0f32; 3]; buf.len()];
+    tmp.par_chunks_mut(w)
+        .zip(buf.par_chunks(w))
+        .for_each(|(o, r)| {
+            for i in 0..w {
+                let a = r[i.saturating_sub(1)];
+                let b = r[i];
+                let c = r[(i + 1).min(w - 1)];
+                o[i] = [
+                    0.25 * (a[0] + c[0]) + 0.5 * b[0],
+                    0.25 * (a[1] + c[1]) + 0.5 * b[1],
+                    0.25 * (a[2] + c[2]) + 0.5 * b[2],
+                ];
             }
-            *out = acc;
+        });
+    let km = [mean[0] * k, mean[1] * k, mean[2] * k];
+    let s = 1.0 - k;
+    buf.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+        let r0 = &tmp[j.saturating_sub(1) * w..][..w];
+        let r1 = &tmp[j * w..][..w];
+        let r2 = &tmp[(j + 1).min(h - 1) * w..][..w];
+        for (i, out) in row.iter_mut().enumerate() {
+            let (a, b, c) = (r0[i], r1[i], r2[i]);
+            for q in 0..3 {
+                out[q] = (0.25 * (a[q] + c[q]) + 0.5 * b[q]) * s + km[q];
+            }
         }
     });
     // streaks
@@ -639,6 +684,31 @@ fn rain(buf: &mut [Rgb], w: usize, h: usize, p: &WeatherParams, seed: u64) {
     }
 }
 
+/// Entries of the sensor-noise table (a power of two).
+const NOISE_N: usize = 1 << 16;
+
+/// Sensor noise samples: `(g, ch)` with `g` of unit standard deviation
+/// (Irwin–Hall sum of three uniforms) and a chroma share `ch`; built once.
+/// Each image row reads a slice starting at a hash of the frame seed and
+/// the row, so frames and rows get independent noise at a table lookup per pixel.
+fn noise_table() -> &'static [(f32, f32)] {
+    static T: std::sync::OnceLock<Vec<(f32, f32)>> = std::sync::OnceLock::new();
+    T.get_or_init(|| {
+        (0..NOISE_N)
+            .map(|k| {
+                let hsh = mix64(0x5E45_0A15 ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                let g = ((hsh & 0xFFFFF) as f32
+                    + ((hsh >> 20) & 0xFFFFF) as f32
+                    + ((hsh >> 40) & 0xFFFFF) as f32)
+                    / 1_048_576.0
+                    - 1.5;
+                let ch = (((hsh >> 60) as f32) / 16.0 - 0.5) * 0.6;
+                (2.0 * g, ch)
+            })
+            .collect()
+    })
+}
+
 /// Sensor: vignetting and noise, then quantisation to 8 bits.
 pub fn to_image(
     buf: &[Rgb],
@@ -651,30 +721,39 @@ pub fn to_image(
     let p = weather.params();
     let mut img = RgbImage::new(camera.width, camera.height);
     let (cx, cy) = (w as f32 / 2.0, h as f32 / 2.0);
+    let table = noise_table();
+    // vignetting: 1 - v/2 (dx² + dy²), separable into a row and a column term
+    let vx: Vec<f32> = (0..w)
+        .map(|i| {
+            let dx = (i as f32 - cx) / cx;
+            p.vignette * 0.5 * dx * dx
+        })
+        .collect();
     img.par_chunks_mut(w * 3).enumerate().for_each(|(j, row)| {
-        let dy = (j as f32 - cy) / cy;
-        for i in 0..w {
-            let c = buf[j * w + i];
-            let mut o = c;
-            if sensor {
-                let dx = (i as f32 - cx) / cx;
-                let vig = 1.0 - p.vignette * 0.5 * (dx * dx + dy * dy);
-                let hsh = mix64(seed ^ ((j * w + i) as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-                let g = ((hsh & 0xFFFFF) as f32
-                    + ((hsh >> 20) & 0xFFFFF) as f32
-                    + ((hsh >> 40) & 0xFFFFF) as f32)
-                    / 1_048_576.0
-                    - 1.5;
-                let ch = (((hsh >> 60) as f32) / 16.0 - 0.5) * 0.6;
-                let n = g * 2.0 * p.noise;
-                o = [
-                    c[0] * vig + n * (1.0 + ch),
-                    c[1] * vig + n,
-                    c[2] * vig + n * (1.0 - ch),
-                ];
+        let src = &buf[j * w..(j + 1) * w];
+        if !sensor {
+            for (o, c) in row.chunks_exact_mut(3).zip(src) {
+                for k in 0..3 {
+                    o[k] = (c[k].clamp(0.0, 255.0) + 0.5) as u8;
+                }
             }
+            return;
+        }
+        let dy = (j as f32 - cy) / cy;
+        let vy = 1.0 - p.vignette * 0.5 * dy * dy;
+        let off =
+            (mix64(seed ^ (j as u64).wrapping_mul(0xD1B5_4A32_D192_ED03)) as usize) & (NOISE_N - 1);
+        for (i, (o, c)) in row.chunks_exact_mut(3).zip(src).enumerate() {
+            let vig = vy - vx[i];
+            let (g, ch) = table[(off + i) & (NOISE_N - 1)];
+            let n = g * p.noise;
+            let v = [
+                c[0] * vig + n * (1.0 + ch),
+                c[1] * vig + n,
+                c[2] * vig + n * (1.0 - ch),
+            ];
             for k in 0..3 {
-                row[i * 3 + k] = (o[k].clamp(0.0, 255.0) + 0.5) as u8;
+                o[k] = (v[k].clamp(0.0, 255.0) + 0.5) as u8;
             }
         }
     });

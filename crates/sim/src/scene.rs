@@ -3,6 +3,8 @@
 //! (runway frame: `x` along the landing direction, `y` left, metres, origin
 //! at the landing point), cached in mip-mapped textures for rendering.
 
+use crate::glyphs::digit_paint;
+use crate::materials::{Kind, MaterialBank};
 use crate::rng::{fbm, ffloor, hash2, mix64, unit, value_noise, Rng};
 use crate::texture::MipTexture;
 use glidepath_geo::RunwayFrame;
@@ -245,6 +247,14 @@ pub(crate) struct Layout {
     roads: Vec<Road>,
     villages: Vec<[f32; 3]>,
     grass: Rgb,
+    // real surface detail
+    bank: MaterialBank,
+    /// Runway paving colour (from a real tile when the tiles are there).
+    pave: Rgb,
+    /// Contrast of the runway paving's fine detail, 0–1 luminance.
+    pave_sigma: f32,
+    /// Contrast of grass detail.
+    green_sigma: f32,
 }
 
 const WHITE: Rgb = [0.88, 0.88, 0.86];
@@ -269,44 +279,16 @@ fn add(a: Rgb, s: f32) -> Rgb {
     [a[0] + s, a[1] + s, a[2] + s]
 }
 
-/// Seven-segment masks: top, upper-left, upper-right, middle, lower-left, lower-right, bottom.
-const SEGMENTS: [u8; 10] = [
-    0b1110111, 0b0100100, 0b1011101, 0b1101101, 0b0101110, 0b1101011, 0b1111011, 0b0100101,
-    0b1111111, 0b1101111,
-];
-
-/// Whether `(a, b)` (a: right, 0..3 m; b: up, 0..9 m) is on the digit's paint.
-fn digit_paint(d: u32, a: f32, b: f32) -> bool {
-    const W: f32 = 3.0;
-    const H: f32 = 9.0;
-    const S: f32 = 0.75;
-    if !(0.0..=W).contains(&a) || !(0.0..=H).contains(&b) {
-        return false;
-    }
-    if d == 1 {
-        return (a - 1.9).abs() <= S / 2.0
-            || (b > H - 1.6 && a > 1.0 && a < 1.9 && (b - H + a - 1.0) > 0.0);
-    }
-    let m = SEGMENTS[(d % 10) as usize];
-    let top = m & 0b0000001 != 0;
-    let ul = m & 0b0000010 != 0;
-    let ur = m & 0b0000100 != 0;
-    let mid = m & 0b0001000 != 0;
-    let ll = m & 0b0010000 != 0;
-    let lr = m & 0b0100000 != 0;
-    let bot = m & 0b1000000 != 0;
-    let upper = b >= H / 2.0;
-    (top && b >= H - S)
-        || (bot && b <= S)
-        || (mid && (b - H / 2.0).abs() <= S / 2.0)
-        || (a <= S && ((upper && ul) || (!upper && ll)))
-        || (a >= W - S && ((upper && ur) || (!upper && lr)))
-}
-
 impl Layout {
     /// Lays out the world for a runway and a scene seed.
-    pub(crate) fn new(geom: &RunwayGeom, seed: u64, style: SceneStyle) -> Layout {
+    pub(crate) fn new(
+        geom: &RunwayGeom,
+        seed: u64,
+        style: SceneStyle,
+        bank: MaterialBank,
+    ) -> Layout {
         let mut r = Rng::new(seed, 0x4C_41_59);
+        let mut rm = Rng::new(seed, 0x4D_41_54);
         let length = geom.runway.length_m as f32;
         let width = geom.width as f32;
         let half_w = width / 2.0;
@@ -474,15 +456,35 @@ impl Layout {
             r.range(0.38, 0.46) as f32,
             r.range(0.18, 0.25) as f32,
         ];
+        let concrete = r.chance(0.3);
+        // paving and grass from the material bank: concrete from the light
+        // end, asphalt from the darker part; taxiways from another patch
+        let pave_lum = if concrete {
+            rm.range(0.7, 1.0)
+        } else {
+            rm.range(0.0, 0.6)
+        } as f32;
+        let pp = bank.pick(Kind::Paving, rm.next_u64(), pave_lum);
+        let pave = pp.mean;
+        let pave_sigma = pp.sigma.clamp(0.006, 0.05) * rm.range(0.85, 1.2) as f32;
+        let tp = bank.pick(Kind::Paving, rm.next_u64(), rm.range(0.0, 0.7) as f32);
+        let asphalt = (tp.mean[0] + tp.mean[1] + tp.mean[2]) / 3.0 - 0.06;
+        let gp = bank.pick(Kind::Green, rm.next_u64(), rm.range(0.2, 0.8) as f32);
+        let green_sigma = gp.sigma.clamp(0.015, 0.07);
+        let grass = mix(grass, gp.mean, 0.5);
         Layout {
+            bank,
+            pave,
+            pave_sigma,
+            green_sigma,
             style,
             seed: mix64(seed ^ 0x5EED),
             thr_x,
             length,
             half_w,
             shoulder: if width >= 30.0 { 7.5 } else { 4.0 },
-            concrete: r.chance(0.3),
-            asphalt: r.range(0.2, 0.3) as f32,
+            concrete,
+            asphalt,
             lane_w: r.range(4.5, 7.5) as f32,
             digits_near: [des / 10, des % 10],
             digits_far: [rec / 10, rec % 10],
@@ -584,10 +586,10 @@ impl Layout {
     fn runway_surface(&self, x: f32, y: f32, px: f32) -> Rgb {
         let xt = x - self.thr_x;
         let s = self.seed;
-        let mut g = self.asphalt;
+        // offsets from the paving colour
+        let mut g = 0.0;
         let mut c: Rgb;
         if self.concrete {
-            g += 0.28;
             let lane = ffloor((y + self.half_w) / self.lane_w);
             g += (unit(hash2(s, lane as i64, 3)) - 0.5) * 0.05;
             let slab = ffloor(xt / 6.0);
@@ -602,13 +604,18 @@ impl Layout {
             g += (unit(hash2(s, lane as i64, 7)) - 0.5) * 0.035;
         }
         g += (fbm(s ^ 11, x, y, 30.0, 4, px) - 0.5) * 0.08;
-        g += (value_noise(s ^ 13, x * 2.5, y * 2.5) - 0.5) * if px < 0.3 { 0.05 } else { 0.0 };
+        // real fine structure of paving (aggregate, cracks, sealant, tyre
+        // marks), with a finer grain below the tiles' 0.3 m pixels
+        g += self.pave_sigma * self.bank.detail(Kind::Paving, s ^ 0xA5, x, y, px);
+        if px < 0.3 {
+            g += (value_noise(s ^ 13, x * 5.0, y * 5.0) - 0.5) * 1.2 * self.pave_sigma;
+        }
         for (r, tone) in &self.patches {
             if r.contains(xt, y) {
                 g += tone;
             }
         }
-        c = [g * 0.98, g, g * 1.03];
+        c = add(self.pave, g);
         // rubber deposits in both touchdown zones
         for (zx, sgn) in [(xt, 1.0f32), (self.length - xt, -1.0)] {
             if (100.0..900.0).contains(&zx) {
@@ -629,8 +636,11 @@ impl Layout {
                 && ((xt - 66.0) % 50.0) < 30.0)
             || (self.half_w >= 14.0 && y.abs() >= self.half_w - 0.9 && y.abs() <= self.half_w);
         if paint {
-            let wear = fbm(s ^ 19, x, y, 6.0, 3, px);
-            c = mix(c, WHITE, 0.75 + 0.25 * wear);
+            // worn paint: coverage varies with the real paving detail underneath
+            let wear = 0.5 * fbm(s ^ 19, x, y, 6.0, 3, px)
+                + 0.25
+                + 0.12 * self.bank.detail(Kind::Paving, s ^ 0xB7, x, y, px);
+            c = mix(c, WHITE, (0.7 + 0.3 * wear).clamp(0.55, 1.0));
             let rubber = (1.0 - y.abs() / (self.half_w * 0.45)).max(0.0)
                 * (1.0 - ((xt.min(self.length - xt) - 350.0).abs() / 550.0).min(1.0));
             c = mix(c, [0.1, 0.1, 0.1], rubber * 0.55);
@@ -649,7 +659,8 @@ impl Layout {
         if ay <= self.half_w + self.shoulder && xt >= -60.0 && xt <= self.length + 60.0 {
             let mut c = add(
                 [0.40, 0.40, 0.39],
-                (fbm(s ^ 23, x, y, 15.0, 3, px) - 0.5) * 0.08,
+                (fbm(s ^ 23, x, y, 15.0, 3, px) - 0.5) * 0.08
+                    + 0.025 * self.bank.detail(Kind::Paving, s ^ 0xC1, x, y, px),
             );
             if ay <= self.half_w && (xt < 0.0 || xt > self.length) {
                 c = [0.30, 0.30, 0.31];
@@ -688,7 +699,10 @@ impl Layout {
             }
         }
         if taxi {
-            let g = self.asphalt + 0.06 + (fbm(s ^ 29, x, y, 20.0, 3, px) - 0.5) * 0.06;
+            let g = self.asphalt
+                + 0.06
+                + (fbm(s ^ 29, x, y, 20.0, 3, px) - 0.5) * 0.06
+                + 0.022 * self.bank.detail(Kind::Paving, s ^ 0xC5, x, y, px);
             let c = [g, g, g * 1.02];
             return if taxi_line { mix(c, YELLOW, 0.9) } else { c };
         }
@@ -719,6 +733,7 @@ impl Layout {
             let gy = ffloor((y - self.apron.y0) / 5.0);
             let mut g = 0.6 + (unit(hash2(s ^ 31, gx as i64, gy as i64)) - 0.5) * 0.05;
             g += (fbm(s ^ 37, x, y, 25.0, 3, px) - 0.5) * 0.06;
+            g += 0.02 * self.bank.detail(Kind::Paving, s ^ 0xC7, x, y, px);
             if px < 0.7
                 && ((x - self.apron.x0) % 5.0 < 0.15 || (y - self.apron.y0).abs() % 5.0 < 0.15)
             {
@@ -766,7 +781,10 @@ impl Layout {
         }
         // car park
         if self.carpark.contains(x, y) {
-            let mut c = [0.35, 0.35, 0.36];
+            let mut c = add(
+                [0.35, 0.35, 0.36],
+                0.02 * self.bank.detail(Kind::Paving, s ^ 0xC9, x, y, px),
+            );
             let row = ffloor((y - self.carpark.y0) / 6.0);
             let col = ffloor((x - self.carpark.x0) / 2.6);
             let fy = ((y - self.carpark.y0) / 6.0).fract();
@@ -797,6 +815,12 @@ impl Layout {
         let mut c = self.grass;
         let n = fbm(s ^ 43, x, y, 40.0, 5, px);
         c = add(c, (n - 0.5) * 0.2);
+        // real grass texture and clumps down to the metre
+        c = add(
+            c,
+            self.green_sigma * self.bank.detail(Kind::Green, s ^ 0xD1, x, y, px)
+                + (fbm(s ^ 0xD3, x, y, 4.0, 3, px) - 0.5) * 0.08,
+        );
         // dry and lush patches
         let dry = fbm(s ^ 49, x, y, 120.0, 3, px);
         c = mix(c, [0.5, 0.48, 0.3], ((dry - 0.55) * 3.0).clamp(0.0, 0.6));
@@ -855,6 +879,55 @@ impl Layout {
         c
     }
 
+    /// Woodland seen from above: crowns of 2–4 m radius on a jittered 6 m
+    /// lattice, lit on the sun side, with dark gaps; the mean colour once a
+    /// texel is coarser than a crown.
+    fn canopy(&self, x: f32, y: f32, px: f32) -> Rgb {
+        const CELL: f32 = 6.0;
+        const GAP: Rgb = [0.06, 0.1, 0.05];
+        const MEAN: Rgb = [0.12, 0.19, 0.095];
+        if px > 3.0 {
+            return MEAN;
+        }
+        let s = self.seed ^ 0xCA;
+        let ix = ffloor(x / CELL) as i64;
+        let iy = ffloor(y / CELL) as i64;
+        let mut best: Option<(f32, f32, f32, f32, u64)> = None; // top height, dx, dy, rad, hash
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                let (cx, cy) = (ix + di, iy + dj);
+                let h = hash2(s, cx, cy);
+                let rad = 2.0 + 2.0 * unit(h);
+                let px0 = (cx as f32 + 0.15 + 0.7 * unit(mix64(h ^ 1))) * CELL;
+                let py0 = (cy as f32 + 0.15 + 0.7 * unit(mix64(h ^ 2))) * CELL;
+                let (dx, dy) = (x - px0, y - py0);
+                let d2 = dx * dx + dy * dy;
+                if d2 < rad * rad {
+                    let top = rad * (1.0 - d2 / (rad * rad)).sqrt() + unit(mix64(h ^ 3)) * 2.0;
+                    if best.is_none_or(|b| top > b.0) {
+                        best = Some((top, dx, dy, rad, h));
+                    }
+                }
+            }
+        }
+        let Some((_, dx, dy, rad, h)) = best else {
+            return GAP;
+        };
+        // sun side lit, far side in shade
+        let lit =
+            0.8 - 0.45 * ((dx * self.sun[0] + dy * self.sun[1]) / (rad * 1.2)).clamp(-1.0, 1.0);
+        let tint = unit(mix64(h ^ 4));
+        let base = [0.11 + 0.05 * tint, 0.2 + 0.04 * tint, 0.09 + 0.02 * tint];
+        let leaves = if px < 0.8 {
+            0.85 + 0.3 * value_noise(h, x / 0.7, y / 0.7)
+        } else {
+            1.0
+        };
+        let c = scale(base, lit * leaves);
+        // blend towards the mean as the texel approaches the crown size
+        mix(c, MEAN, ((px - 1.0) / 2.0).clamp(0.0, 1.0))
+    }
+
     fn countryside(&self, x: f32, y: f32, px: f32) -> Rgb {
         let s = self.seed;
         // roads
@@ -864,14 +937,21 @@ impl Layout {
             let along = rx * rd.dx + ry * rd.dy;
             let across = -rx * rd.dy + ry * rd.dx + rd.curve * (along / 900.0).sin();
             if across.abs() < rd.half {
-                let mut c = [0.3, 0.3, 0.31];
+                let mut c = add(
+                    [0.3, 0.3, 0.31],
+                    0.022 * self.bank.detail(Kind::Paving, s ^ 0xE1, x, y, px)
+                        + (fbm(s ^ 0xE3, x, y, 12.0, 3, px) - 0.5) * 0.05,
+                );
                 if across.abs() < 0.12 && along.rem_euclid(12.0) < 4.0 {
                     c = [0.8, 0.8, 0.78];
                 }
                 return c;
             }
             if across.abs() < rd.half + 1.5 {
-                return [0.4, 0.42, 0.3];
+                return add(
+                    [0.4, 0.42, 0.3],
+                    self.green_sigma * self.bank.detail(Kind::Green, s ^ 0xE5, x, y, px),
+                );
             }
         }
         // villages
@@ -918,11 +998,15 @@ impl Layout {
         let kind = (unit(mix64(h ^ 19)) * 100.0) as u32;
         let tone = unit(mix64(h ^ 23)) - 0.5;
         let patch = fbm(s ^ 83, x, y, 60.0, 4, px) - 0.5;
+        // band-limited fine structure: plant clumps, soil, bare spots, down
+        // to the texel (finer octaves average out at coarse texture levels)
+        let fine = fbm(s ^ 0xF1, x, y, 6.0, 4, px) - 0.5;
+        let grain = self.bank.detail(Kind::Green, s ^ 0xF3, x, y, px);
         let c: Rgb = match kind {
             0..=21 => {
                 // green crop with tramlines
                 let base = [0.3 + tone * 0.08, 0.44 + tone * 0.06, 0.2];
-                let mut c = add(base, patch * 0.12);
+                let mut c = add(base, patch * 0.12 + fine * 0.1 + grain * 0.025);
                 if (v.rem_euclid(24.0)) < 0.8 && px < 1.5 {
                     c = [0.38, 0.38, 0.27];
                 }
@@ -931,7 +1015,7 @@ impl Layout {
             22..=41 => {
                 // ripe cereal
                 let base = [0.7 + tone * 0.1, 0.62 + tone * 0.08, 0.38];
-                let mut c = add(base, patch * 0.14);
+                let mut c = add(base, patch * 0.14 + fine * 0.12 + grain * 0.025);
                 if (v.rem_euclid(20.0)) < 0.8 && px < 1.5 {
                     c = scale(c, 0.75);
                 }
@@ -940,7 +1024,8 @@ impl Layout {
             42..=57 => {
                 // ploughed soil with furrows
                 let base = [0.44 + tone * 0.08, 0.35 + tone * 0.06, 0.26];
-                let mut c = add(base, patch * 0.12);
+                let clods = fbm(s ^ 0xF5, x, y, 2.5, 3, px) - 0.5;
+                let mut c = add(base, patch * 0.12 + fine * 0.08 + clods * 0.1);
                 if px < 0.8 {
                     let f = (u * 1.4).sin() * 0.03;
                     c = add(c, f);
@@ -950,16 +1035,23 @@ impl Layout {
             58..=79 => {
                 // pasture
                 let base = mix(self.grass, [0.4, 0.48, 0.25], 0.5 + tone);
-                self.trees_over(add(base, patch * 0.14), x, y, 0.05)
+                let c = add(
+                    base,
+                    patch * 0.14 + fine * 0.1 + grain * self.green_sigma * 1.2,
+                );
+                self.trees_over(c, x, y, 0.05)
             }
             80..=91 => {
-                // woodland
-                let n = fbm(s ^ 89, x, y, 9.0, 3, px);
-                scale([0.12, 0.2, 0.1], 0.7 + 0.7 * n)
+                // woodland: a canopy of single crowns
+                let n = fbm(s ^ 89, x, y, 40.0, 2, px);
+                scale(self.canopy(x, y, px), 0.8 + 0.4 * n)
             }
             _ => {
                 // farmstead in a meadow
-                let base = add(self.grass, patch * 0.1);
+                let base = add(
+                    self.grass,
+                    patch * 0.1 + fine * 0.08 + grain * self.green_sigma,
+                );
                 let bh = mix64(h ^ 29);
                 let (bu, bv) = (0.2 + 0.3 * unit(bh), 0.2 + 0.3 * unit(mix64(bh)));
                 let (su, sv) = (
@@ -1017,7 +1109,11 @@ impl Layout {
         } else {
             1.0
         };
-        let g = add(self.grass, (fbm(s ^ 101, x, y, 8.0, 3, px) - 0.5) * 0.15);
+        let g = add(
+            self.grass,
+            (fbm(s ^ 101, x, y, 8.0, 4, px) - 0.5) * 0.15
+                + self.green_sigma * self.bank.detail(Kind::Green, s ^ 0xF7, x, y, px),
+        );
         scale(self.trees_over(g, x, y, 0.25), shade)
     }
 }
@@ -1052,6 +1148,7 @@ pub struct Scene {
     pub(crate) layout: Layout,
     pub(crate) runway_tex: MipTexture,
     pub(crate) field_tex: MipTexture,
+    pub(crate) mid_tex: MipTexture,
     pub(crate) far_tex: MipTexture,
     pub(crate) far_colour: Rgb,
     pub(crate) clouds: crate::render::CloudTex,
@@ -1059,6 +1156,8 @@ pub struct Scene {
     pub seed: u64,
     /// Painting style.
     pub style: SceneStyle,
+    /// Where the surface detail came from.
+    pub textures: String,
 }
 
 /// Texture resolution options.
@@ -1075,9 +1174,22 @@ impl Default for SceneDetail {
 }
 
 impl Scene {
-    /// Builds the scene (this paints every texture; about a second or two at full detail).
+    /// Builds the scene with the built-in procedural surface detail (see
+    /// [`Scene::build_with`] for real texture tiles).
     pub fn build(geom: RunwayGeom, seed: u64, style: SceneStyle, detail: SceneDetail) -> Scene {
-        let layout = Layout::new(&geom, seed, style);
+        Scene::build_with(geom, seed, style, detail, &MaterialBank::procedural())
+    }
+
+    /// Builds the scene (this paints every texture; several seconds of CPU
+    /// at full detail), with surface detail from `bank`.
+    pub fn build_with(
+        geom: RunwayGeom,
+        seed: u64,
+        style: SceneStyle,
+        detail: SceneDetail,
+        bank: &MaterialBank,
+    ) -> Scene {
+        let layout = Layout::new(&geom, seed, style, bank.clone());
         let k = detail.texel_scale.max(0.25) as f32;
         let thr = geom.thr_x as f32;
         let end = geom.end_x as f32;
@@ -1088,6 +1200,8 @@ impl Scene {
             MipTexture::paint(thr - 70.0, -hw - 10.0, end + 70.0, hw + 10.0, rt, &paint);
         let ft = 0.6 * k;
         let field_tex = MipTexture::paint(thr - 1700.0, -720.0, end + 500.0, 720.0, ft, &paint);
+        let mt = 1.5 * k;
+        let mid_tex = MipTexture::paint(thr - 3500.0, -2200.0, end + 1500.0, 2200.0, mt, &paint);
         let fart = 4.0 * k;
         let far_tex = MipTexture::paint(-6000.0, -6000.0, 6000.0, 6000.0, fart, &paint);
         let far_colour = far_tex.mean();
@@ -1097,11 +1211,13 @@ impl Scene {
             layout,
             runway_tex,
             field_tex,
+            mid_tex,
             far_tex,
             far_colour,
             clouds,
             seed,
             style,
+            textures: bank.source().to_string(),
         }
     }
 }
