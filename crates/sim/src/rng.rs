@@ -117,6 +117,7 @@ pub(crate) fn fbm(seed: u64, x: f32, y: f32, wl: f32, octaves: u32, px: f32) -> 
     let mut amp = 0.5;
     let mut norm = 0.0;
     let mut f = 1.0 / wl;
+    let (mut x, mut y) = (x, y);
     for o in 0..octaves {
         let w = 1.0 / f;
         let v = if w < 2.0 * px {
@@ -128,6 +129,11 @@ pub(crate) fn fbm(seed: u64, x: f32, y: f32, wl: f32, octaves: u32, px: f32) -> 
         norm += amp;
         amp *= 0.5;
         f *= 2.03;
+        // turn the domain by about 34° between octaves, so that the lattice
+        // directions of the octaves do not line up into a visible grid
+        let nx = 0.825 * x - 0.565 * y;
+        y = 0.565 * x + 0.825 * y;
+        x = nx;
     }
     sum / norm
 }

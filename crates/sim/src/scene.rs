@@ -1006,7 +1006,10 @@ impl Layout {
             0..=21 => {
                 // green crop with tramlines
                 let base = [0.3 + tone * 0.08, 0.44 + tone * 0.06, 0.2];
-                let mut c = add(base, patch * 0.12 + fine * 0.1 + grain * 0.025);
+                let mut c = add(
+                    base,
+                    patch * 0.25 + fine * 0.2 + grain * self.green_sigma * 0.8,
+                );
                 if (v.rem_euclid(24.0)) < 0.8 && px < 1.5 {
                     c = [0.38, 0.38, 0.27];
                 }
@@ -1015,7 +1018,10 @@ impl Layout {
             22..=41 => {
                 // ripe cereal
                 let base = [0.7 + tone * 0.1, 0.62 + tone * 0.08, 0.38];
-                let mut c = add(base, patch * 0.14 + fine * 0.12 + grain * 0.025);
+                let mut c = add(
+                    base,
+                    patch * 0.25 + fine * 0.2 + grain * self.green_sigma * 0.6,
+                );
                 if (v.rem_euclid(20.0)) < 0.8 && px < 1.5 {
                     c = scale(c, 0.75);
                 }
@@ -1025,11 +1031,14 @@ impl Layout {
                 // ploughed soil with furrows
                 let base = [0.44 + tone * 0.08, 0.35 + tone * 0.06, 0.26];
                 let clods = fbm(s ^ 0xF5, x, y, 2.5, 3, px) - 0.5;
-                let mut c = add(base, patch * 0.12 + fine * 0.08 + clods * 0.1);
-                if px < 0.8 {
-                    let f = (u * 1.4).sin() * 0.03;
-                    c = add(c, f);
+                let mut c = add(base, patch * 0.25 + fine * 0.15 + clods * 0.2);
+                // furrows (0.4 m) only where a texel resolves them; plough
+                // passes (about 14 m wide lands) everywhere
+                if px < 0.2 {
+                    c = add(c, (u * 15.7).sin() * 0.03);
                 }
+                let land = (u / 14.0 + 0.15 * fine).rem_euclid(1.0);
+                c = add(c, if land < 0.06 { -0.04 } else { 0.0 });
                 c
             }
             58..=79 => {
@@ -1037,7 +1046,7 @@ impl Layout {
                 let base = mix(self.grass, [0.4, 0.48, 0.25], 0.5 + tone);
                 let c = add(
                     base,
-                    patch * 0.14 + fine * 0.1 + grain * self.green_sigma * 1.2,
+                    patch * 0.25 + fine * 0.2 + grain * self.green_sigma * 1.2,
                 );
                 self.trees_over(c, x, y, 0.05)
             }

@@ -368,3 +368,42 @@ fn different_world_seeds_give_different_runways() {
         / ia.as_raw().len() as f64;
     assert!(diff > 3.0, "mean abs difference {diff}");
 }
+
+#[test]
+fn real_texture_worlds_are_deterministic_and_seeded() {
+    // the UC Merced tiles when ../shared/data is there (CI), else the procedural bank
+    let bank = MaterialBank::load(&Textures::Auto).unwrap();
+    let detail = SceneDetail { texel_scale: 4.0 };
+    let build = |seed: u64| {
+        Scene::build_with(
+            RunwayGeom::seeded(seed),
+            seed,
+            SceneStyle::Textured,
+            detail,
+            &bank,
+        )
+    };
+    let (a, a2, b) = (build(5), build(5), build(6));
+    assert_eq!(a.textures, bank.source());
+    let cam = small_camera(160, 90, 56.0);
+    let pose = Pose {
+        pos: [-700.0, 0.0, 37.0],
+        roll_deg: 0.0,
+        pitch_deg: -1.0,
+        yaw_deg: 0.0,
+    };
+    let ia = render_frame(&a, &spec(&cam, pose, 5.0));
+    let ia2 = render_frame(&a2, &spec(&cam, pose, 5.0));
+    let ib = render_frame(&b, &spec(&cam, pose, 5.0));
+    assert_eq!(ia.as_raw(), ia2.as_raw());
+    let diff = ia
+        .as_raw()
+        .iter()
+        .zip(ib.as_raw())
+        .filter(|(x, y)| x != y)
+        .count();
+    assert!(diff > ia.as_raw().len() / 2, "{diff}");
+    // an explicit directory that does not exist is an error, not a silent fallback
+    let missing = Textures::Dir(std::env::temp_dir().join("glidepath-no-such-tiles"));
+    assert!(MaterialBank::load(&missing).is_err());
+}
