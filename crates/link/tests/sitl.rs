@@ -56,6 +56,7 @@ fn scenario(profile: Profile, seed: u64) -> PathBuf {
             width: 320,
             height: 240,
             refs: true,
+            textures: glidepath_sim::Textures::Procedural,
             ..Default::default()
         };
         render_scenario(&dir, &cfg, None).unwrap();

@@ -158,7 +158,11 @@ impl DecisionEngine {
                 // fresh confirmation rather than freezing a go-around at once.
                 return out;
             }
-            let f = if out == Decision::Land {
+            // Freezing is final, so LAND needs the counter at `land_above` now,
+            // not merely a hysteresis state that a falling counter has not yet
+            // left: an approach drifting away with the point outside the box
+            // frame after frame must not be cleared at the gate.
+            let f = if out == Decision::Land && self.counter >= self.cfg.land_above {
                 Decision::Land
             } else {
                 Decision::Abort
@@ -406,6 +410,33 @@ mod tests {
         g.time_s = 5.5;
         assert_eq!(e.update(&g), Decision::Land);
         assert_eq!(e.frozen(), Some(Decision::Land));
+    }
+
+    #[test]
+    fn gate_does_not_clear_a_falling_counter() {
+        let cfg = DecisionConfig::default();
+        let (up, lim) = (cfg.land_above, cfg.counter_limit);
+        let mut e = DecisionEngine::new(cfg);
+        for _ in 0..lim {
+            e.update(&ev(Some(B), IN));
+        }
+        // The point leaves the box: the counter falls but the hysteresis state is still LAND.
+        while e.counter() >= up {
+            assert_eq!(e.update(&ev(Some(B), OUT)), Decision::Land);
+        }
+        assert!(e.counter() > e.cfg.abort_below);
+        let mut g = ev(Some(B), OUT);
+        g.at_gate = true;
+        assert_eq!(e.update(&g), Decision::Abort);
+        assert_eq!(e.frozen(), Some(Decision::Abort));
+        // With the counter at land_above the gate clears, as before.
+        let mut e = DecisionEngine::new(DecisionConfig::default());
+        for _ in 0..up {
+            e.update(&ev(Some(B), IN));
+        }
+        let mut g = ev(Some(B), IN);
+        g.at_gate = true;
+        assert_eq!(e.update(&g), Decision::Land);
     }
 
     #[test]
