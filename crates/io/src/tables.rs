@@ -143,51 +143,41 @@ impl Table {
         self.cols.get(name).copied()
     }
 
-    /// All eight corner columns, or none; a partial set is an error.
-    /// The pose columns: all present, all absent, or an error naming the missing one.
-    fn pose_columns(&self) -> Result<Option<[usize; 4]>, IoError> {
-        let found: Vec<Option<usize>> = POSE_COLUMNS.iter().map(|c| self.optional(c)).collect();
+    /// A set of columns that come together: all present, all absent, or an
+    /// error naming the first missing one and the set (`set` describes it).
+    fn column_set<const N: usize>(
+        &self,
+        names: &[&str; N],
+        set: &str,
+    ) -> Result<Option<[usize; N]>, IoError> {
+        let found: Vec<Option<usize>> = names.iter().map(|c| self.optional(c)).collect();
         if found.iter().all(Option::is_none) {
             return Ok(None);
         }
-        let mut ix = [0usize; 4];
+        let mut out = [0usize; N];
         for (k, f) in found.iter().enumerate() {
-            match f {
-                Some(i) => ix[k] = *i,
-                None => {
-                    return Err(IoError::field(
-                        &self.path,
-                        1,
-                        POSE_COLUMNS[k],
-                        "missing: the pose columns come as a set of four",
-                    ))
-                }
-            }
-        }
-        Ok(Some(ix))
-    }
-
-    fn corner_columns(&self) -> Result<Option<[usize; 8]>, IoError> {
-        let found: Vec<Option<usize>> = CORNER_COLUMNS.iter().map(|c| self.optional(c)).collect();
-        if found.iter().all(Option::is_none) {
-            return Ok(None);
-        }
-        let mut out = [0usize; 8];
-        for (i, f) in found.iter().enumerate() {
-            out[i] = match f {
-                Some(ix) => *ix,
-                None => {
-                    return Err(IoError::MissingColumn {
-                        path: self.path.clone(),
-                        column: format!(
-                            "{} (corner columns come as a set c0u,c0v,…,c3v)",
-                            CORNER_COLUMNS[i]
-                        ),
-                    })
-                }
-            };
+            out[k] = f.ok_or_else(|| IoError::MissingColumn {
+                path: self.path.clone(),
+                column: format!("{} ({set})", names[k]),
+            })?;
         }
         Ok(Some(out))
+    }
+
+    /// All eight corner columns, or none; a partial set is an error.
+    fn corner_columns(&self) -> Result<Option<[usize; 8]>, IoError> {
+        self.column_set(
+            &CORNER_COLUMNS,
+            "corner columns come as a set c0u,c0v,…,c3v",
+        )
+    }
+
+    /// The four pose columns, or none; a partial set is an error.
+    fn pose_columns(&self) -> Result<Option<[usize; 4]>, IoError> {
+        self.column_set(
+            &POSE_COLUMNS,
+            "the pose columns come as a set pose_along_m,…,pose_glide_dev_deg",
+        )
     }
 }
 
