@@ -43,6 +43,10 @@ fn scenario() -> PathBuf {
             width: 320,
             height: 240,
             refs: true,
+            // These tests are about the link plumbing; they pin the texture the
+            // scenario was written against. With the real UC Merced tiles the
+            // monitor ends this 320x240 approach in ABORT (issue 6, README).
+            textures: glidepath_sim::Textures::Procedural,
             ..Default::default()
         };
         render_scenario(&dir, &cfg, None).unwrap();

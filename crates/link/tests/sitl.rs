@@ -56,6 +56,9 @@ fn scenario(profile: Profile, seed: u64) -> PathBuf {
             width: 320,
             height: 240,
             refs: true,
+            // The link is under test here, so the scenario keeps the texture it
+            // was written against; with the real UC Merced tiles the monitor
+            // ends this 320x240 nominal approach in ABORT (issue 6, README).
             textures: glidepath_sim::Textures::Procedural,
             ..Default::default()
         };
