@@ -15,7 +15,7 @@ use crate::geometry::{
     near_edge_px, BBox, Quad, Reject,
 };
 use crate::library::ReferenceLibrary;
-use crate::pose::pose_from_corners;
+use crate::pose::PoseEstimator;
 use crate::raster::{downscale_rgb, gray_crop, stretch_contrast};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
 
@@ -112,6 +112,8 @@ pub struct Monitor {
     camera: Camera,
     runway: Option<Runway>,
     threshold_frame: Option<LocalFrame>,
+    /// The vision-only pose estimator (runway.json and `[pose]`), built once.
+    pose: Option<PoseEstimator>,
     sift: Sift,
     sift_up: Sift,
     engine: DecisionEngine,
@@ -192,6 +194,9 @@ impl Monitor {
                 ));
             }
         }
+        let pose = runway
+            .as_ref()
+            .and_then(|r| PoseEstimator::new(r, &config.pose));
         let threshold_frame = runway
             .as_ref()
             .map(|r| LocalFrame::new(r.threshold.lat, r.threshold.lon, r.threshold.alt_m));
@@ -204,6 +209,7 @@ impl Monitor {
             camera,
             runway,
             threshold_frame,
+            pose,
             sift,
             sift_up,
             engine,
@@ -399,8 +405,8 @@ impl Monitor {
             Some(img) => self.vision(img, input.time_s, sample.as_ref(), &mut rec),
         }
 
-        if let (Source::Detect, Some(c), Some(r)) = (rec.source, rec.corners, &self.runway) {
-            rec.pose = pose_from_corners(&c, &self.camera, r, &self.cfg.pose);
+        if let (Source::Detect, Some(c), Some(p)) = (rec.source, rec.corners, &self.pose) {
+            rec.pose = p.estimate(&c, &self.camera);
         }
 
         // 3. Decision.

@@ -1,41 +1,54 @@
 //! The vision-only pose: where the aircraft is relative to the runway, from the
 //! detected polygon, `camera.json` and `runway.json` alone (no GNSS).
 
-use glidepath_guidance::{estimate_guidance, GuidanceConfig};
+use glidepath_guidance::{estimate_pose, GuidanceConfig, RunwayModel};
 use glidepath_io::{Camera, PoseEstimate, Runway};
 
 use crate::config::PoseConfig;
 use crate::geometry::Quad;
 
-/// The pose from a detected polygon, or `None` when the polygon cannot be
-/// explained by a rigid runway of the size in `runway.json` (the guidance
-/// crate's checks: convexity, winding, reprojection error, camera above the
-/// runway plane) or any value is non-finite.
-pub(crate) fn pose_from_corners(
-    corners: &Quad,
-    camera: &Camera,
-    runway: &Runway,
-    cfg: &PoseConfig,
-) -> Option<PoseEstimate> {
-    if !cfg.enabled {
-        return None;
+/// The runway model and settings, built once per flight.
+#[derive(Debug, Clone)]
+pub(crate) struct PoseEstimator {
+    model: RunwayModel,
+    config: GuidanceConfig,
+}
+
+impl PoseEstimator {
+    /// `None` when the pose is disabled or `runway.json` gives no usable model.
+    pub(crate) fn new(runway: &Runway, cfg: &PoseConfig) -> Option<PoseEstimator> {
+        if !cfg.enabled {
+            return None;
+        }
+        Some(PoseEstimator {
+            model: RunwayModel::from_runway(runway).ok()?,
+            config: GuidanceConfig {
+                glide_slope_deg: cfg.glide_slope_deg,
+                max_reprojection_px: cfg.max_reprojection_px,
+                ..GuidanceConfig::default()
+            },
+        })
     }
-    let gc = GuidanceConfig {
-        glide_slope_deg: cfg.glide_slope_deg,
-        max_reprojection_px: cfg.max_reprojection_px,
-        ..GuidanceConfig::default()
-    };
-    let g = estimate_guidance(corners, camera, runway, &gc).ok()?;
-    let p = PoseEstimate {
-        along_m: g.along_track_m,
-        lateral_m: g.lateral_m,
-        height_m: g.height_m,
-        glide_deviation_deg: g.glide_deviation_deg,
-    };
-    [p.along_m, p.lateral_m, p.height_m, p.glide_deviation_deg]
-        .iter()
-        .all(|v| v.is_finite())
-        .then_some(p)
+
+    /// The pose from a detected polygon, or `None` when the polygon cannot be
+    /// explained by a rigid runway of the size in `runway.json` (the guidance
+    /// crate's checks: convexity, winding, reprojection error, camera above the
+    /// runway plane) or any value is non-finite.
+    pub(crate) fn estimate(&self, corners: &Quad, camera: &Camera) -> Option<PoseEstimate> {
+        let g = estimate_pose(corners, camera, &self.model, &self.config)
+            .ok()?
+            .guidance(&self.config);
+        let p = PoseEstimate {
+            along_m: g.along_track_m,
+            lateral_m: g.lateral_m,
+            height_m: g.height_m,
+            glide_deviation_deg: g.glide_deviation_deg,
+        };
+        [p.along_m, p.lateral_m, p.height_m, p.glide_deviation_deg]
+            .iter()
+            .all(|v| v.is_finite())
+            .then_some(p)
+    }
 }
 
 #[cfg(test)]
@@ -96,7 +109,8 @@ mod tests {
         let rw = runway();
         let model = RunwayModel::from_runway(&rw).unwrap();
         let c = corners(&model);
-        let p = pose_from_corners(&c, &camera(), &rw, &PoseConfig::default()).unwrap();
+        let est = PoseEstimator::new(&rw, &PoseConfig::default()).unwrap();
+        let p = est.estimate(&c, &camera()).unwrap();
         assert!((p.along_m - 1000.0).abs() < 2.0, "{p:?}");
         assert!((p.lateral_m - 20.0).abs() < 0.5, "{p:?}");
         let h = 1000.0 * 3.5f64.to_radians().tan();
@@ -110,19 +124,14 @@ mod tests {
         let model = RunwayModel::from_runway(&rw).unwrap();
         let c = corners(&model);
         let mirrored = [c[3], c[2], c[1], c[0]];
-        assert_eq!(
-            pose_from_corners(&mirrored, &camera(), &rw, &PoseConfig::default()),
-            None
-        );
+        let est = PoseEstimator::new(&rw, &PoseConfig::default()).unwrap();
+        assert_eq!(est.estimate(&mirrored, &camera()), None);
         let off = PoseConfig {
             enabled: false,
             ..Default::default()
         };
-        assert_eq!(pose_from_corners(&c, &camera(), &rw, &off), None);
+        assert!(PoseEstimator::new(&rw, &off).is_none());
         let nan = [[f64::NAN, 0.0], c[1], c[2], c[3]];
-        assert_eq!(
-            pose_from_corners(&nan, &camera(), &rw, &PoseConfig::default()),
-            None
-        );
+        assert_eq!(est.estimate(&nan, &camera()), None);
     }
 }
