@@ -15,7 +15,8 @@ use std::sync::Mutex;
 
 use glidepath_io::{read_telemetry, TelemetryRow};
 use glidepath_link::tlog::telemetry_to_tlog;
-use glidepath_sim::{render_scenario, Profile, SimConfig};
+use glidepath_sim::Profile;
+use glidepath_testkit::{link_scenario, require, workspace_root};
 use serde_json::Value;
 
 const FRAMES: usize = 40;
@@ -24,34 +25,8 @@ const FPS: f64 = 10.0;
 /// One at a time: the stream runs in real time on shared cores.
 static SERIAL: Mutex<()> = Mutex::new(());
 
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .and_then(Path::parent)
-        .unwrap()
-        .to_path_buf()
-}
-
 fn scenario() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gp-cli-live-{}", std::process::id()));
-    if !dir.join("telemetry.csv").exists() {
-        let cfg = SimConfig {
-            profile: Profile::Nominal,
-            seed: 7,
-            frames: FRAMES,
-            fps: FPS,
-            width: 320,
-            height: 240,
-            refs: true,
-            // These tests are about the link plumbing; they pin the texture the
-            // scenario was written against. With the real UC Merced tiles the
-            // monitor ends this 320x240 approach in ABORT (issue 6, README).
-            textures: glidepath_sim::Textures::Procedural,
-            ..Default::default()
-        };
-        render_scenario(&dir, &cfg, None).unwrap();
-    }
-    dir
+    link_scenario("cli-live", Profile::Nominal, 7, FRAMES, FPS)
 }
 
 fn rows(dir: &Path) -> Vec<TelemetryRow> {
@@ -145,17 +120,6 @@ fn tlog_telemetry_drives_live_through_the_cli() {
             "{l}"
         );
     }
-}
-
-fn require(cmd: &str, arg: &str) {
-    let ok = Command::new(cmd)
-        .arg(arg)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    assert!(ok, "{cmd} is needed for this test (.ci/setup.d/video.sh)");
 }
 
 fn read_port(child: &mut Child) -> u16 {

@@ -4,7 +4,6 @@
 //! without them.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
@@ -15,19 +14,12 @@ use glidepath_link::frames::Pace;
 use glidepath_link::live::{run_live, FailSafe, FrameFeed, LiveOptions, LiveSummary};
 use glidepath_link::telemetry::TelemetryConfig;
 use glidepath_monitor::{Config, Monitor, ReferenceLibrary, TelemetryMode};
-use glidepath_sim::{render_scenario, Profile, SimConfig};
+use glidepath_sim::Profile;
+use glidepath_testkit::{free_udp_port, link_scenario, workspace_root};
 use serde_json::Value;
 
 const FRAMES: usize = 40;
 const FPS: f64 = 10.0;
-
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .and_then(Path::parent)
-        .unwrap()
-        .to_path_buf()
-}
 
 fn require_pymavlink() {
     let out = Command::new("python3")
@@ -42,34 +34,7 @@ fn require_pymavlink() {
 }
 
 fn scenario(profile: Profile, seed: u64) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "gp-sitl-{}-{}-{seed}",
-        profile.name(),
-        std::process::id()
-    ));
-    if !dir.join("telemetry.csv").exists() {
-        let cfg = SimConfig {
-            profile,
-            seed,
-            frames: FRAMES,
-            fps: FPS,
-            width: 320,
-            height: 240,
-            refs: true,
-            // The link is under test here, so the scenario keeps the texture it
-            // was written against; with the real UC Merced tiles the monitor
-            // ends this 320x240 nominal approach in ABORT (issue 6, README).
-            textures: glidepath_sim::Textures::Procedural,
-            ..Default::default()
-        };
-        render_scenario(&dir, &cfg, None).unwrap();
-    }
-    dir
-}
-
-fn free_port() -> u16 {
-    let s = UdpSocket::bind("127.0.0.1:0").unwrap();
-    s.local_addr().unwrap().port()
+    link_scenario("sitl", profile, seed, FRAMES, FPS)
 }
 
 fn spawn_peer(port: u16, scn: &Path, report: &Path, extra: &[&str]) -> Child {
@@ -122,7 +87,7 @@ fn run(
     let FrameSource::Images(paths) = s.frames else {
         panic!("sim writes image frames")
     };
-    let port = free_port();
+    let port = free_udp_port();
     let report = scn.join(format!("peer-{port}.json"));
     let mut peer = spawn_peer(port, &scn, &report, peer_args);
     let opts = LiveOptions {

@@ -14,6 +14,7 @@ use std::time::Duration;
 use glidepath_link::conn::Clock;
 use glidepath_link::frames::{Frame, LatestSlot, Pace, Take};
 use glidepath_link::stream::{parse_stream, spawn_stream, StreamOptions, StreamStats};
+use glidepath_testkit::{free_udp_port, require, workspace_root};
 use image::RgbImage;
 
 const W: u32 = 320;
@@ -23,28 +24,6 @@ const FPS: f64 = 10.0;
 
 /// One stream test at a time: they run in real time on shared cores.
 static SERIAL: Mutex<()> = Mutex::new(());
-
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .and_then(Path::parent)
-        .unwrap()
-        .to_path_buf()
-}
-
-fn require(cmd: &str, arg: &str) {
-    let ok = Command::new(cmd)
-        .arg(arg)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    assert!(
-        ok,
-        "{cmd} is needed for the stream tests (.ci/setup.d/video.sh)"
-    );
-}
 
 /// Frame `k`: a textured background moving with k and a bright block whose
 /// position encodes k, so neighbouring frames differ clearly.
@@ -111,14 +90,6 @@ fn x264_args(dir: &Path) -> Vec<String> {
     .iter()
     .map(|s| s.to_string())
     .collect()
-}
-
-fn free_udp_port() -> u16 {
-    UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 /// Takes every frame until the source ends; returns them and the end note.

@@ -1,0 +1,95 @@
+//! Helpers shared by glidepath's integration tests: the workspace root, checks
+//! that an external tool is installed, free local ports and small rendered
+//! scenarios.
+//!
+//! Only tests depend on this crate. A helper that cannot do its job panics
+//! with a message that says what is missing, which is how a test should fail.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::net::UdpSocket;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use glidepath_sim::{render_scenario, Profile, SimConfig, Textures};
+
+/// The workspace root (the directory holding `crates/`).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .and_then(Path::parent)
+        .expect("crates/testkit sits two levels below the workspace root")
+        .to_path_buf()
+}
+
+/// Panics unless `cmd arg` runs and succeeds (e.g. `require("ffmpeg", "-version")`),
+/// naming the setup script that installs it.
+pub fn require(cmd: &str, arg: &str) {
+    let ok = Command::new(cmd)
+        .arg(arg)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    assert!(
+        ok,
+        "{cmd} is needed for this test (installed by .ci/setup.d/video.sh or link.sh)"
+    );
+}
+
+/// A UDP port on 127.0.0.1 that was free a moment ago.
+pub fn free_udp_port() -> u16 {
+    UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .expect("a free local UDP port")
+        .port()
+}
+
+/// The small scenario the link tests fly: 320x240, `frames` frames at `fps`,
+/// with references, rendered once per test process into the temp directory
+/// (`gp-<tag>-<profile>-<pid>-<seed>`) and reused by later calls.
+///
+/// The links are under test, not the monitor, so these scenarios keep the
+/// procedural ground texture they were written against: with the real UC
+/// Merced tiles the monitor's result on so small and fast an approach is a
+/// monitor question (issue 6), not a link one.
+pub fn link_scenario(tag: &str, profile: Profile, seed: u64, frames: usize, fps: f64) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "gp-{tag}-{}-{}-{seed}",
+        profile.name(),
+        std::process::id()
+    ));
+    if !dir.join("telemetry.csv").exists() {
+        let cfg = SimConfig {
+            profile,
+            seed,
+            frames,
+            fps,
+            width: 320,
+            height: 240,
+            refs: true,
+            textures: Textures::Procedural,
+            ..Default::default()
+        };
+        render_scenario(&dir, &cfg, None).expect("render the test scenario");
+    }
+    dir
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_root_holds_the_workspace_manifest() {
+        let text = std::fs::read_to_string(workspace_root().join("Cargo.toml")).unwrap();
+        assert!(text.contains("[workspace]"));
+    }
+
+    #[test]
+    fn free_ports_can_be_bound() {
+        let p = free_udp_port();
+        assert!(p > 0);
+        UdpSocket::bind(("127.0.0.1", p)).unwrap();
+    }
+}
