@@ -138,6 +138,16 @@ fn roi_and_budget() {
         .map(|k| k.response)
         .fold(f32::INFINITY, f32::min);
     assert_eq!(weakest, r[99]);
+    // The budgeted keypoints are described as in the full run (each is described while
+    // its octave is held, before the cut across octaves).
+    for (k, d) in best.keypoints.iter().zip(&best.descriptors) {
+        let i = all
+            .keypoints
+            .iter()
+            .position(|q| q == k)
+            .unwrap_or_else(|| panic!("{k:?} is not in the full run"));
+        assert_eq!(&all.descriptors[i], d, "descriptor of {k:?}");
+    }
     // Deterministic, and the scratch buffers do not leak between calls.
     let again = sift.detect_and_compute(&a, None).unwrap();
     assert_eq!(all, again);

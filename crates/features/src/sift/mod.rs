@@ -45,7 +45,6 @@ struct Candidate {
 #[derive(Debug, Clone, Default)]
 pub struct Sift {
     params: SiftParams,
-    pyr: Pyramid,
     crop: Vec<u8>,
     pool: Option<(usize, Arc<rayon::ThreadPool>)>,
 }
@@ -169,168 +168,219 @@ impl Sift {
     }
 
     fn run(&mut self, gray: &[u8], w: usize, h: usize, crop: Roi, roi: Roi, par: bool) -> Features {
+        let mut pyr = Pyramid::take_spare();
+        let out = self.run_with(&mut pyr, gray, w, h, crop, roi, par);
+        Pyramid::give_back(pyr);
+        out
+    }
+
+    /// The detector over the scale space, one octave at a time: each octave is built,
+    /// scanned, its keypoints oriented and described, and then replaced by the next.
+    ///
+    /// With a keypoint budget (`max_features`) the final cut keeps the strongest `N`
+    /// keypoints of all octaves; a keypoint is described only if it can still be among
+    /// them, i.e. its response is not below the `N`-th strongest seen so far (that
+    /// running value only grows, so anything below it is cut in the end anyway). The
+    /// output equals building the whole pyramid first.
+    #[allow(clippy::too_many_arguments)]
+    fn run_with(
+        &mut self,
+        pyr: &mut Pyramid,
+        gray: &[u8],
+        w: usize,
+        h: usize,
+        crop: Roi,
+        roi: Roi,
+        par: bool,
+    ) -> Features {
         let p = self.params.clone();
         let layers = p.n_octave_layers;
-        self.pyr.build(gray, w, h, p.sigma, layers, p.upsample, par);
-        let pyr = &self.pyr;
+        pyr.start(gray, w, h, p.sigma, layers, p.upsample, par);
         let dp = DetectParams {
             layers,
             contrast_threshold: p.contrast_threshold,
             edge_threshold: p.edge_threshold,
         };
-        // Extrema of every octave (row bands when threaded), in a fixed order.
-        let jobs: Vec<(usize, usize, usize)> = (0..pyr.octaves)
-            .flat_map(|o| {
-                let hh = pyr.g(o, 0).h;
-                // Split big octaves into row bands so threads balance.
-                let band = if par { 64 } else { hh.max(1) };
-                (0..hh.div_ceil(band)).map(move |b| (o, b * band, ((b + 1) * band).min(hh)))
-            })
-            .collect();
-        let scan = |&(o, r0, r1): &(usize, usize, usize)| {
-            let mut v = Vec::new();
-            detect::scan_octave(pyr, o, &dp, r0..r1, &mut v);
-            v
-        };
-        let extrema: Vec<Extremum> = if par {
-            jobs.par_iter().map(scan).collect::<Vec<_>>().concat()
-        } else {
-            jobs.iter().map(scan).collect::<Vec<_>>().concat()
-        };
         let first_octave: i32 = if p.upsample { -1 } else { 0 };
         let sigma = p.sigma;
-        let orient = |sc: &mut SampleScratch, e: &Extremum| -> Vec<Candidate> {
-            let mut out = Vec::new();
-            let size_base = sigma
-                * 2f32.powf((e.layer as f32 + e.xi) / layers as f32)
-                * (1u32 << e.octave) as f32
-                * 2.0;
-            let scl_octv = size_base * 0.5 / (1u32 << e.octave) as f32;
-            let img = pyr.g(e.octave, e.layer);
-            let mut hist = [0f32; ORI_HIST_BINS];
-            let maxv = orient::orientation_hist(
-                img,
-                e.c,
-                e.r,
-                (ORI_RADIUS * scl_octv).round_ties_even() as i64,
-                ORI_SIG_FCTR * scl_octv,
-                &mut hist,
-                sc,
-            );
-            let mut angles = Vec::new();
-            orient::peak_angles(&hist, maxv, &mut angles);
-            let ox = e.c as f32 + e.xc;
-            let oy = e.r as f32 + e.xr;
-            let to_input = (1u32 << e.octave) as f32 * if first_octave < 0 { 0.5 } else { 1.0 };
-            let size = if first_octave < 0 {
-                size_base * 0.5
-            } else {
-                size_base
-            };
-            for a in angles {
-                let kp = KeyPoint {
-                    x: ox * to_input + crop.x0 as f32,
-                    y: oy * to_input + crop.y0 as f32,
-                    size,
-                    angle: a,
-                    response: e.response,
-                    octave: e.octave as i32 + first_octave,
-                };
-                out.push(Candidate {
-                    kp,
-                    octave: e.octave,
-                    layer: e.layer,
-                    ox,
-                    oy,
-                    scl: scl_octv,
-                });
-            }
-            out
-        };
-        let mut cands: Vec<Candidate> = if par {
-            extrema
-                .par_iter()
-                .map_init(SampleScratch::default, orient)
-                .collect::<Vec<_>>()
-                .concat()
-        } else {
-            let mut sc = SampleScratch::default();
-            extrema
-                .iter()
-                .map(|e| orient(&mut sc, e))
-                .collect::<Vec<_>>()
-                .concat()
-        };
-        // Inside the region of interest (rounded position), as OpenCV's mask filter.
-        cands.retain(|c| {
-            let x = (c.kp.x + 0.5).floor();
-            let y = (c.kp.y + 0.5).floor();
-            x >= roi.x0 as f32 && x < roi.x1 as f32 && y >= roi.y0 as f32 && y < roi.y1 as f32
-        });
-        // Sort by position, size, angle and drop exact duplicates (OpenCV's removeDuplicatedSorted).
+        // Described keypoints of the octaves so far, and the responses of the distinct
+        // keypoints (for the running budget threshold).
+        let mut kept: Vec<(Candidate, [u8; params::DESCR_LEN])> = Vec::new();
+        let mut responses: Vec<f32> = Vec::new();
         let key = |c: &Candidate| (c.kp.x, c.kp.y, c.kp.size, c.kp.angle);
-        cands.sort_by(|a, b| {
+        let by_key = |a: &Candidate, b: &Candidate| {
             let (ka, kb) = (key(a), key(b));
             ka.0.total_cmp(&kb.0)
                 .then(ka.1.total_cmp(&kb.1))
                 .then(ka.2.total_cmp(&kb.2))
                 .then(ka.3.total_cmp(&kb.3))
                 .then(b.kp.response.total_cmp(&a.kp.response))
-        });
-        cands.dedup_by(|b, a| key(a) == key(b));
+        };
+        for o in 0..pyr.octaves {
+            if o > 0 && !pyr.next_octave() {
+                break;
+            }
+            let pyr: &Pyramid = pyr;
+            // Extrema of the octave (row bands when threaded), in a fixed order.
+            let hh = pyr.g(o, 0).h;
+            // Split big octaves into row bands so threads balance.
+            let band = if par { 64 } else { hh.max(1) };
+            let jobs: Vec<(usize, usize)> = (0..hh.div_ceil(band))
+                .map(|b| (b * band, ((b + 1) * band).min(hh)))
+                .collect();
+            let scan = |&(r0, r1): &(usize, usize)| {
+                let mut v = Vec::new();
+                detect::scan_octave(pyr, o, &dp, r0..r1, &mut v);
+                v
+            };
+            let extrema: Vec<Extremum> = if par {
+                jobs.par_iter().map(scan).collect::<Vec<_>>().concat()
+            } else {
+                jobs.iter().map(scan).collect::<Vec<_>>().concat()
+            };
+            let orient = |sc: &mut SampleScratch, e: &Extremum| -> Vec<Candidate> {
+                let mut out = Vec::new();
+                let size_base = sigma
+                    * 2f32.powf((e.layer as f32 + e.xi) / layers as f32)
+                    * (1u32 << e.octave) as f32
+                    * 2.0;
+                let scl_octv = size_base * 0.5 / (1u32 << e.octave) as f32;
+                let img = pyr.g(e.octave, e.layer);
+                let mut hist = [0f32; ORI_HIST_BINS];
+                let maxv = orient::orientation_hist(
+                    img,
+                    e.c,
+                    e.r,
+                    (ORI_RADIUS * scl_octv).round_ties_even() as i64,
+                    ORI_SIG_FCTR * scl_octv,
+                    &mut hist,
+                    sc,
+                );
+                let mut angles = Vec::new();
+                orient::peak_angles(&hist, maxv, &mut angles);
+                let ox = e.c as f32 + e.xc;
+                let oy = e.r as f32 + e.xr;
+                let to_input = (1u32 << e.octave) as f32 * if first_octave < 0 { 0.5 } else { 1.0 };
+                let size = if first_octave < 0 {
+                    size_base * 0.5
+                } else {
+                    size_base
+                };
+                for a in angles {
+                    let kp = KeyPoint {
+                        x: ox * to_input + crop.x0 as f32,
+                        y: oy * to_input + crop.y0 as f32,
+                        size,
+                        angle: a,
+                        response: e.response,
+                        octave: e.octave as i32 + first_octave,
+                    };
+                    out.push(Candidate {
+                        kp,
+                        octave: e.octave,
+                        layer: e.layer,
+                        ox,
+                        oy,
+                        scl: scl_octv,
+                    });
+                }
+                out
+            };
+            let mut cands: Vec<Candidate> = if par {
+                extrema
+                    .par_iter()
+                    .map_init(SampleScratch::default, orient)
+                    .collect::<Vec<_>>()
+                    .concat()
+            } else {
+                let mut sc = SampleScratch::default();
+                extrema
+                    .iter()
+                    .map(|e| orient(&mut sc, e))
+                    .collect::<Vec<_>>()
+                    .concat()
+            };
+            // Inside the region of interest (rounded position), as OpenCV's mask filter.
+            cands.retain(|c| {
+                let x = (c.kp.x + 0.5).floor();
+                let y = (c.kp.y + 0.5).floor();
+                x >= roi.x0 as f32 && x < roi.x1 as f32 && y >= roi.y0 as f32 && y < roi.y1 as f32
+            });
+            if cands.is_empty() {
+                continue;
+            }
+            // The budget threshold: the N-th strongest response among the distinct
+            // keypoints so far (keypoints of different octaves differ in size, so
+            // duplicates occur within an octave only).
+            let threshold = match p.max_features {
+                Some(n) => {
+                    let mut distinct = cands.clone();
+                    distinct.sort_by(by_key);
+                    distinct.dedup_by(|b, a| key(a) == key(b));
+                    responses.extend(distinct.iter().map(|c| c.kp.response));
+                    if n == 0 {
+                        f32::INFINITY
+                    } else if responses.len() >= n {
+                        let mut r = responses.clone();
+                        let (_, nth, _) = r.select_nth_unstable_by(n - 1, |a, b| b.total_cmp(a));
+                        *nth
+                    } else {
+                        f32::NEG_INFINITY
+                    }
+                }
+                None => f32::NEG_INFINITY,
+            };
+            cands.retain(|c| c.kp.response >= threshold);
+            let describe = |sc: &mut SampleScratch, c: &Candidate| {
+                let mut d = [0u8; params::DESCR_LEN];
+                let mut ori = 360.0 - c.kp.angle;
+                if (ori - 360.0).abs() < f32::EPSILON {
+                    ori = 0.0;
+                }
+                descriptor::compute(pyr.g(c.octave, c.layer), c.ox, c.oy, ori, c.scl, &mut d, sc);
+                d
+            };
+            // Describe in level, then row order so the level's rows stay in cache.
+            cands.sort_by(|a, b| {
+                a.layer
+                    .cmp(&b.layer)
+                    .then(a.oy.total_cmp(&b.oy))
+                    .then(a.ox.total_cmp(&b.ox))
+            });
+            let described: Vec<[u8; params::DESCR_LEN]> = if par {
+                cands
+                    .par_iter()
+                    .map_init(SampleScratch::default, describe)
+                    .collect()
+            } else {
+                let mut sc = SampleScratch::default();
+                cands.iter().map(|c| describe(&mut sc, c)).collect()
+            };
+            kept.extend(cands.into_iter().zip(described));
+        }
+        // Sort by position, size, angle and drop exact duplicates (OpenCV's
+        // removeDuplicatedSorted), then keep the budget's strongest.
+        kept.sort_by(|a, b| by_key(&a.0, &b.0));
+        kept.dedup_by(|b, a| key(&a.0) == key(&b.0));
         if let Some(n) = p.max_features {
-            if cands.len() > n {
-                let mut idx: Vec<usize> = (0..cands.len()).collect();
+            if kept.len() > n {
+                let mut idx: Vec<usize> = (0..kept.len()).collect();
                 idx.sort_by(|&i, &j| {
-                    cands[j]
+                    kept[j]
+                        .0
                         .kp
                         .response
-                        .total_cmp(&cands[i].kp.response)
+                        .total_cmp(&kept[i].0.kp.response)
                         .then(i.cmp(&j))
                 });
                 idx.truncate(n);
                 idx.sort_unstable();
-                cands = idx.into_iter().map(|i| cands[i]).collect();
+                kept = idx.into_iter().map(|i| kept[i]).collect();
             }
         }
-        let describe = |sc: &mut SampleScratch, c: &Candidate| {
-            let mut d = [0u8; params::DESCR_LEN];
-            let mut ori = 360.0 - c.kp.angle;
-            if (ori - 360.0).abs() < f32::EPSILON {
-                ori = 0.0;
-            }
-            descriptor::compute(pyr.g(c.octave, c.layer), c.ox, c.oy, ori, c.scl, &mut d, sc);
-            d
-        };
-        // Describe in pyramid order (level, then row) so the level's rows stay in cache;
-        // the output keeps the sorted keypoint order.
-        let mut order: Vec<usize> = (0..cands.len()).collect();
-        order.sort_by(|&i, &j| {
-            let (a, b) = (&cands[i], &cands[j]);
-            (a.octave, a.layer)
-                .cmp(&(b.octave, b.layer))
-                .then(a.oy.total_cmp(&b.oy))
-                .then(a.ox.total_cmp(&b.ox))
-                .then(i.cmp(&j))
-        });
-        let described: Vec<[u8; 128]> = if par {
-            order
-                .par_iter()
-                .map_init(SampleScratch::default, |sc, &i| describe(sc, &cands[i]))
-                .collect()
-        } else {
-            let mut sc = SampleScratch::default();
-            order
-                .iter()
-                .map(|&i| describe(&mut sc, &cands[i]))
-                .collect()
-        };
-        let mut descriptors = vec![[0u8; 128]; cands.len()];
-        for (&i, d) in order.iter().zip(described) {
-            descriptors[i] = d;
-        }
+        let (keypoints, descriptors) = kept.into_iter().map(|(c, d)| (c.kp, d)).unzip();
         Features {
-            keypoints: cands.into_iter().map(|c| c.kp).collect(),
+            keypoints,
             descriptors,
         }
     }

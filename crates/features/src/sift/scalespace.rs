@@ -546,41 +546,55 @@ pub(crate) fn level_sigmas(sigma: f64, layers: usize) -> Vec<f64> {
 }
 
 /// Gaussian and DoG pyramids, owned by [`crate::Sift`] and reused across calls.
+/// The Gaussian scale space, built one octave at a time: only the current octave's
+/// `n_octave_layers + 3` levels are held, so the peak memory is that of the first
+/// (largest) octave instead of the whole pyramid. [`Pyramid::start`] builds octave 0,
+/// [`Pyramid::next_octave`] replaces it with the next one (the buffers are reused).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Pyramid {
-    /// Octaves built.
+    /// Octaves this image has.
     pub octaves: usize,
-    /// Gaussian levels per octave (`n_octave_layers + 3`).
+    /// Levels per octave (`n_octave_layers + 3`).
     pub levels: usize,
-    /// `octaves × levels` Gaussian images.
-    pub gauss: Vec<Plane>,
-    /// Scratch: the float input.
-    input: Plane,
-    /// Scratch: the upsampled input.
-    upsampled: Plane,
-    /// Kernels of the levels (index 0: the base kernel).
+    /// The octave now held in `gauss`.
+    pub current: usize,
+    layers: usize,
+    parallel: bool,
+    gauss: Vec<Plane>,
+    next_base: Plane,
     kernels: Vec<Vec<f32>>,
-    /// Parameters the kernels were built for.
     kernel_key: Option<(u32, usize, bool)>,
 }
 
 impl Pyramid {
-    /// Gaussian level `i` of octave `o`.
+    /// Level `i` of octave `o`, which must be the octave now held.
     #[inline]
     pub fn g(&self, o: usize, i: usize) -> &Plane {
-        &self.gauss[o * self.levels + i]
+        debug_assert_eq!(o, self.current, "octave {o} is not the one held");
+        &self.gauss[i]
     }
 
-    /// DoG level `i` of octave `o` at flat index `k`: level `i + 1` minus level `i` (the
-    /// DoG images are not stored; the extremum scan computes their rows as it goes).
+    /// DoG layer `i` of octave `o` at flat index `k`, as the difference of its levels.
     #[inline]
     pub fn dog_at(&self, o: usize, i: usize, k: usize) -> f32 {
         self.g(o, i + 1).data[k] - self.g(o, i).data[k]
     }
 
-    /// Builds the Gaussian pyramid from an 8-bit gray image `w × h`.
+    /// Bytes held by the level buffers (their capacity).
+    #[cfg(test)]
+    pub fn held_bytes(&self) -> usize {
+        self.gauss
+            .iter()
+            .chain(std::iter::once(&self.next_base))
+            .map(|p| p.data.capacity() * std::mem::size_of::<f32>())
+            .sum()
+    }
+
+    /// Sets up the octaves of a `w × h` image and builds octave 0 (the input blurred to
+    /// `sigma`, after 2× upsampling if `upsample`). The input's float copy and the
+    /// upsampled image are made in level buffers that the blur then overwrites.
     #[allow(clippy::too_many_arguments)]
-    pub fn build(
+    pub fn start(
         &mut self,
         gray: &[u8],
         w: usize,
@@ -592,6 +606,9 @@ impl Pyramid {
     ) {
         let levels = layers + 3;
         self.levels = levels;
+        self.layers = layers;
+        self.parallel = parallel;
+        self.current = 0;
         let key = (sigma.to_bits(), layers, upsample);
         if self.kernel_key != Some(key) {
             let sig = level_sigmas(f64::from(sigma), layers);
@@ -602,14 +619,13 @@ impl Pyramid {
             } else {
                 (s2 - init * init).max(0.01).sqrt()
             };
-            // OpenCV computes sig_diff in f32.
+            // OpenCV computes the base σ in float.
             let base = base as f32 as f64;
             self.kernels = std::iter::once(gaussian_kernel(base))
                 .chain(sig.iter().skip(1).map(|&s| gaussian_kernel(s)))
                 .collect();
             self.kernel_key = Some(key);
         }
-        to_float(gray, w, h, &mut self.input);
         let (bw, bh) = if upsample { (w * 2, h * 2) } else { (w, h) };
         let min_side = bw.min(bh) as f64;
         let first_octave = if upsample { -1i32 } else { 0 };
@@ -633,35 +649,70 @@ impl Pyramid {
             }
         }
         self.octaves = octaves_ok;
-        let total = octaves_ok * levels;
-        self.gauss.resize_with(total, Plane::default);
+        self.gauss.resize_with(levels, Plane::default);
         if octaves_ok == 0 {
             return;
         }
-        // Base level.
-        {
-            let (first, _) = self.gauss.split_at_mut(1);
-            if upsample {
-                upsample2x(&self.input, &mut self.upsampled);
-                blur(&self.upsampled, &mut first[0], &self.kernels[0], parallel);
-            } else {
-                blur(&self.input, &mut first[0], &self.kernels[0], parallel);
-            }
+        // Base level: levels 1 (and 2) serve as scratch for the float input (and its
+        // upsampling) before they are overwritten by the blur chain.
+        let (base, rest) = self.gauss.split_at_mut(1);
+        to_float(gray, w, h, &mut rest[0]);
+        if upsample {
+            let (input, up) = rest.split_at_mut(1);
+            upsample2x(&input[0], &mut up[0]);
+            blur(&up[0], &mut base[0], &self.kernels[0], parallel);
+        } else {
+            blur(&rest[0], &mut base[0], &self.kernels[0], parallel);
         }
-        for o in 0..octaves_ok {
-            for i in 0..levels {
-                let idx = o * levels + i;
-                if idx == 0 {
-                    continue;
-                }
-                let (before, rest) = self.gauss.split_at_mut(idx);
-                if i == 0 {
-                    downsample2(&before[(o - 1) * levels + layers], &mut rest[0]);
-                } else {
-                    blur(&before[idx - 1], &mut rest[0], &self.kernels[i], parallel);
-                }
-            }
+        self.blur_levels();
+    }
+
+    /// Levels 1.. of the current octave from its level 0.
+    fn blur_levels(&mut self) {
+        for i in 1..self.levels {
+            let (before, rest) = self.gauss.split_at_mut(i);
+            blur(
+                &before[i - 1],
+                &mut rest[0],
+                &self.kernels[i],
+                self.parallel,
+            );
         }
+    }
+
+    /// Replaces the octave held by the next one: its level 0 is level
+    /// `n_octave_layers` of the current octave, subsampled. Returns false (and
+    /// changes nothing) after the last octave.
+    pub fn next_octave(&mut self) -> bool {
+        if self.current + 1 >= self.octaves {
+            return false;
+        }
+        downsample2(&self.gauss[self.layers], &mut self.next_base);
+        std::mem::swap(&mut self.gauss[0], &mut self.next_base);
+        self.current += 1;
+        self.blur_levels();
+        true
+    }
+}
+
+/// Level buffers of finished SIFT runs, shared by every detector in the process so that
+/// several detectors (frames with and without the 2× octave, references) hold one set of
+/// buffers between them instead of one each. A run takes a set and gives it back.
+static SPARE: std::sync::Mutex<Vec<Pyramid>> = std::sync::Mutex::new(Vec::new());
+
+impl Pyramid {
+    /// A spare pyramid (or a new one).
+    pub fn take_spare() -> Pyramid {
+        SPARE
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .pop()
+            .unwrap_or_default()
+    }
+
+    /// Returns a pyramid for later runs.
+    pub fn give_back(p: Pyramid) {
+        SPARE.lock().unwrap_or_else(|e| e.into_inner()).push(p);
     }
 }
 
@@ -718,6 +769,38 @@ mod tests {
                 (acc as f32 - q.at(x, y)).abs() < 1e-2,
                 "{acc} {}",
                 q.at(x, y)
+            );
+        }
+    }
+
+    #[test]
+    fn pyramid_holds_one_octave_at_a_time() {
+        let (w, h) = (96usize, 64usize);
+        let gray: Vec<u8> = (0..w * h).map(|i| ((i * 7919) % 251) as u8).collect();
+        for upsample in [false, true] {
+            let mut p = Pyramid::default();
+            p.start(&gray, w, h, 1.6, 3, upsample, false);
+            let (bw, bh) = if upsample { (2 * w, 2 * h) } else { (w, h) };
+            assert_eq!((p.g(0, 0).w, p.g(0, 0).h), (bw, bh));
+            let first = p.g(0, 3).data.clone();
+            let mut o = 0;
+            while p.next_octave() {
+                o += 1;
+                assert_eq!((p.g(o, 0).w, p.g(o, 0).h), (bw >> o, bh >> o));
+                // Level 0 of an octave is level n_octave_layers of the previous, subsampled.
+                if o == 1 {
+                    assert_eq!(p.g(1, 0).data[1], first[2]);
+                    assert_eq!(p.g(1, 0).data[bw / 2], first[2 * bw]);
+                }
+            }
+            assert_eq!(o + 1, p.octaves);
+            assert!(!p.next_octave());
+            // Six levels of the first octave and the next octave's base, no more.
+            let plane = bw * bh * 4;
+            assert!(
+                p.held_bytes() <= 6 * plane + plane / 4,
+                "{}",
+                p.held_bytes()
             );
         }
     }
