@@ -16,12 +16,14 @@ mod features;
 mod fft;
 mod kcf;
 mod mosse;
+pub mod planar;
 mod scale;
 
 pub use csrt::{Csrt, CsrtParams};
 pub use features::FeatureSet;
 pub use kcf::{Kcf, KcfParams};
 pub use mosse::{Mosse, MosseParams};
+pub use planar::{PlanarOutput, PlanarParams, PlanarTracker};
 pub use scale::ScaleParams;
 
 use image::RgbImage;
