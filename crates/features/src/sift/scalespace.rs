@@ -548,8 +548,10 @@ pub(crate) fn level_sigmas(sigma: f64, layers: usize) -> Vec<f64> {
 /// Gaussian and DoG pyramids, owned by [`crate::Sift`] and reused across calls.
 /// The Gaussian scale space, built one octave at a time: only the current octave's
 /// `n_octave_layers + 3` levels are held, so the peak memory is that of the first
-/// (largest) octave instead of the whole pyramid. [`Pyramid::start`] builds octave 0,
-/// [`Pyramid::next_octave`] replaces it with the next one (the buffers are reused).
+/// (largest) octave, plus the second, instead of the whole pyramid. [`Pyramid::start`]
+/// builds octave 0, [`Pyramid::next_octave`] the next one. Octave 0 has its own level
+/// buffers and the later octaves share a second set, so that an image of the same size as
+/// the last one reuses its buffers at their size (growing a buffer zero-fills it).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Pyramid {
     /// Octaves this image has.
@@ -561,6 +563,7 @@ pub(crate) struct Pyramid {
     layers: usize,
     parallel: bool,
     gauss: Vec<Plane>,
+    upper: Vec<Plane>,
     next_base: Plane,
     kernels: Vec<Vec<f32>>,
     kernel_key: Option<(u32, usize, bool)>,
@@ -571,7 +574,11 @@ impl Pyramid {
     #[inline]
     pub fn g(&self, o: usize, i: usize) -> &Plane {
         debug_assert_eq!(o, self.current, "octave {o} is not the one held");
-        &self.gauss[i]
+        if self.current == 0 {
+            &self.gauss[i]
+        } else {
+            &self.upper[i]
+        }
     }
 
     /// DoG layer `i` of octave `o` at flat index `k`, as the difference of its levels.
@@ -585,6 +592,7 @@ impl Pyramid {
     pub fn held_bytes(&self) -> usize {
         self.gauss
             .iter()
+            .chain(&self.upper)
             .chain(std::iter::once(&self.next_base))
             .map(|p| p.data.capacity() * std::mem::size_of::<f32>())
             .sum()
@@ -650,34 +658,22 @@ impl Pyramid {
         }
         self.octaves = octaves_ok;
         self.gauss.resize_with(levels, Plane::default);
+        self.upper.resize_with(levels, Plane::default);
         if octaves_ok == 0 {
             return;
         }
-        // Base level: levels 1 (and 2) serve as scratch for the float input (and its
-        // upsampling) before they are overwritten by the blur chain.
+        // Base level: level 1 serves as scratch for the float input (or, with the 2×
+        // octave, for the upsampled image, the input going to the second octave's level 0,
+        // which is its size) before the blur chain overwrites it.
         let (base, rest) = self.gauss.split_at_mut(1);
-        to_float(gray, w, h, &mut rest[0]);
         if upsample {
-            let (input, up) = rest.split_at_mut(1);
-            upsample2x(&input[0], &mut up[0]);
-            blur(&up[0], &mut base[0], &self.kernels[0], parallel);
+            to_float(gray, w, h, &mut self.upper[0]);
+            upsample2x(&self.upper[0], &mut rest[0]);
         } else {
-            blur(&rest[0], &mut base[0], &self.kernels[0], parallel);
+            to_float(gray, w, h, &mut rest[0]);
         }
-        self.blur_levels();
-    }
-
-    /// Levels 1.. of the current octave from its level 0.
-    fn blur_levels(&mut self) {
-        for i in 1..self.levels {
-            let (before, rest) = self.gauss.split_at_mut(i);
-            blur(
-                &before[i - 1],
-                &mut rest[0],
-                &self.kernels[i],
-                self.parallel,
-            );
-        }
+        blur(&rest[0], &mut base[0], &self.kernels[0], parallel);
+        blur_levels(&mut self.gauss, &self.kernels, self.parallel);
     }
 
     /// Replaces the octave held by the next one: its level 0 is level
@@ -687,11 +683,23 @@ impl Pyramid {
         if self.current + 1 >= self.octaves {
             return false;
         }
-        downsample2(&self.gauss[self.layers], &mut self.next_base);
-        std::mem::swap(&mut self.gauss[0], &mut self.next_base);
+        if self.current == 0 {
+            downsample2(&self.gauss[self.layers], &mut self.upper[0]);
+        } else {
+            downsample2(&self.upper[self.layers], &mut self.next_base);
+            std::mem::swap(&mut self.upper[0], &mut self.next_base);
+        }
         self.current += 1;
-        self.blur_levels();
+        blur_levels(&mut self.upper, &self.kernels, self.parallel);
         true
+    }
+}
+
+/// Levels 1.. of an octave from its level 0.
+fn blur_levels(levels: &mut [Plane], kernels: &[Vec<f32>], parallel: bool) {
+    for i in 1..levels.len() {
+        let (before, rest) = levels.split_at_mut(i);
+        blur(&before[i - 1], &mut rest[0], &kernels[i], parallel);
     }
 }
 
@@ -795,10 +803,10 @@ mod tests {
             }
             assert_eq!(o + 1, p.octaves);
             assert!(!p.next_octave());
-            // Six levels of the first octave and the next octave's base, no more.
+            // Six levels of the first octave and of the second, and a base, no more.
             let plane = bw * bh * 4;
             assert!(
-                p.held_bytes() <= 6 * plane + plane / 4,
+                p.held_bytes() <= 6 * plane + 7 * plane / 4,
                 "{}",
                 p.held_bytes()
             );
