@@ -6,13 +6,6 @@ use image::RgbImage;
 /// Number of HOG orientation channels (contrast-sensitive, 20 degrees each).
 pub(crate) const HOG_BINS: usize = 18;
 
-/// Row-major RGB bytes of a frame with its size, for fast sampling.
-struct Pixels<'a> {
-    data: &'a [u8],
-    w: i32,
-    h: i32,
-}
-
 /// Floor of a float as an integer (no libm call).
 #[inline(always)]
 fn ifloor(v: f32) -> i32 {
@@ -24,41 +17,49 @@ fn ifloor(v: f32) -> i32 {
     }
 }
 
-impl Pixels<'_> {
-    /// Bilinear sample at (x, y) with borders replicated, values 0..255.
+/// One bilinear tap along an axis: the two neighbouring sample indices (borders
+/// replicated) and the weight of the second.
+#[derive(Clone, Copy)]
+struct Tap {
+    i0: usize,
+    i1: usize,
+    a: f32,
+}
+
+impl Tap {
     #[inline(always)]
-    fn bilinear(&self, x: f32, y: f32) -> [f32; 3] {
-        let xi = ifloor(x);
-        let yi = ifloor(y);
-        let ax = x - xi as f32;
-        let ay = y - yi as f32;
-        let x0 = xi.clamp(0, self.w - 1) as usize;
-        let x1 = (xi + 1).clamp(0, self.w - 1) as usize;
-        let y0 = yi.clamp(0, self.h - 1) as usize;
-        let y1 = (yi + 1).clamp(0, self.h - 1) as usize;
-        let stride = self.w as usize * 3;
-        let (r0, r1) = (y0 * stride, y1 * stride);
-        let (c0, c1) = (x0 * 3, x1 * 3);
-        let mut o = [0.0f32; 3];
-        if let (Some(p00), Some(p10), Some(p01), Some(p11)) = (
-            self.data.get(r0 + c0..r0 + c0 + 3),
-            self.data.get(r0 + c1..r0 + c1 + 3),
-            self.data.get(r1 + c0..r1 + c0 + 3),
-            self.data.get(r1 + c1..r1 + c1 + 3),
-        ) {
-            for c in 0..3 {
-                let top = p00[c] as f32 + ax * (p10[c] as f32 - p00[c] as f32);
-                let bot = p01[c] as f32 + ax * (p11[c] as f32 - p01[c] as f32);
-                o[c] = top + ay * (bot - top);
-            }
+    fn at(v: f32, len: i32) -> Tap {
+        let i = ifloor(v);
+        Tap {
+            i0: i.clamp(0, len - 1) as usize,
+            i1: (i + 1).clamp(0, len - 1) as usize,
+            a: v - i as f32,
         }
-        o
     }
+}
+
+/// Bilinear sample of channel-interleaved rows `r0` (top) and `r1` (bottom) at the
+/// column taps `cx` (byte offsets of the pixel) and row weight `ay`, values 0..255.
+#[inline(always)]
+fn bilinear(r0: &[u8], r1: &[u8], cx: &Tap, ay: f32) -> [f32; 3] {
+    let (p00, p10) = (&r0[cx.i0..cx.i0 + 3], &r0[cx.i1..cx.i1 + 3]);
+    let (p01, p11) = (&r1[cx.i0..cx.i0 + 3], &r1[cx.i1..cx.i1 + 3]);
+    let ax = cx.a;
+    let mut o = [0.0f32; 3];
+    for c in 0..3 {
+        let top = p00[c] as f32 + ax * (p10[c] as f32 - p00[c] as f32);
+        let bot = p01[c] as f32 + ax * (p11[c] as f32 - p01[c] as f32);
+        o[c] = top + ay * (bot - top);
+    }
+    o
 }
 
 /// Samples the region of `src_w` x `src_h` pixels centred on (cx, cy) into an `out_w` x `out_h`
 /// RGB patch (values 0..1). Regions beyond the frame replicate the border. When the region is
 /// shrunk by more than 1.5x, four bilinear taps per output pixel reduce aliasing.
+///
+/// The taps' columns and weights are computed once per output column (and their rows once
+/// per output row) instead of once per sample.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn sample_rgb(
     frame: &RgbImage,
@@ -71,12 +72,14 @@ pub(crate) fn sample_rgb(
     out: &mut Vec<[f32; 3]>,
 ) {
     out.clear();
+    let (fw, fh) = (frame.width() as i32, frame.height() as i32);
+    if fw == 0 || fh == 0 {
+        out.resize(out_w * out_h, [0.0; 3]);
+        return;
+    }
     out.reserve(out_w * out_h);
-    let px = Pixels {
-        data: frame.as_raw(),
-        w: frame.width() as i32,
-        h: frame.height() as i32,
-    };
+    let data = frame.as_raw();
+    let stride = fw as usize * 3;
     let sx = src_w / out_w as f32;
     let sy = src_h / out_h as f32;
     let x0 = cx - src_w * 0.5 - 0.5;
@@ -84,23 +87,47 @@ pub(crate) fn sample_rgb(
     let multi = sx.max(sy) > 1.5;
     const K: f32 = 1.0 / 255.0;
     const K4: f32 = 0.25 / 255.0;
+    let (dx, dy) = (sx * 0.25, sy * 0.25);
+    // Column taps (byte offsets): [left, right] when multi, else [centre, centre].
+    let cols: Vec<[Tap; 2]> = (0..out_w)
+        .map(|i| {
+            let x = x0 + (i as f32 + 0.5) * sx;
+            let t = |v: f32| {
+                let mut t = Tap::at(v, fw);
+                t.i0 *= 3;
+                t.i1 *= 3;
+                t
+            };
+            if multi {
+                [t(x - dx), t(x + dx)]
+            } else {
+                let c = t(x);
+                [c, c]
+            }
+        })
+        .collect();
+    let row = |r: usize| &data[r * stride..(r + 1) * stride];
     for j in 0..out_h {
         let y = y0 + (j as f32 + 0.5) * sy;
-        for i in 0..out_w {
-            let x = x0 + (i as f32 + 0.5) * sx;
-            if multi {
-                let (dx, dy) = (sx * 0.25, sy * 0.25);
-                let a = px.bilinear(x - dx, y - dy);
-                let b = px.bilinear(x + dx, y - dy);
-                let c = px.bilinear(x - dx, y + dy);
-                let d = px.bilinear(x + dx, y + dy);
+        if multi {
+            let (ta, tb) = (Tap::at(y - dy, fh), Tap::at(y + dy, fh));
+            let (a0, a1, b0, b1) = (row(ta.i0), row(ta.i1), row(tb.i0), row(tb.i1));
+            for [l, r] in &cols {
+                let a = bilinear(a0, a1, l, ta.a);
+                let b = bilinear(a0, a1, r, ta.a);
+                let c = bilinear(b0, b1, l, tb.a);
+                let d = bilinear(b0, b1, r, tb.a);
                 out.push([
                     K4 * (a[0] + b[0] + c[0] + d[0]),
                     K4 * (a[1] + b[1] + c[1] + d[1]),
                     K4 * (a[2] + b[2] + c[2] + d[2]),
                 ]);
-            } else {
-                let a = px.bilinear(x, y);
+            }
+        } else {
+            let t = Tap::at(y, fh);
+            let (r0, r1) = (row(t.i0), row(t.i1));
+            for [c, _] in &cols {
+                let a = bilinear(r0, r1, c, t.a);
                 out.push([K * a[0], K * a[1], K * a[2]]);
             }
         }
