@@ -16,8 +16,21 @@ pub fn gray_crop(img: &RgbImage, x0: u32, y0: u32, x1: u32, y1: u32, factor: u32
     let stride = w as usize * 3;
     let area = f * f;
     let (ow_u, f_u) = (ow as usize, f as usize);
-    let mut acc = vec![0u32; ow_u];
     let dst = out.as_mut();
+    if f_u == 1 {
+        // No averaging: one pass per row (vectorises), same rounding as below.
+        for oy in 0..oh as usize {
+            let row = (y0 as usize + oy) * stride + x0 as usize * 3;
+            let src = &raw[row..row + ow_u * 3];
+            let drow = &mut dst[oy * ow_u..(oy + 1) * ow_u];
+            for (d, p) in drow.iter_mut().zip(src.chunks_exact(3)) {
+                let s = 77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32;
+                *d = ((s + 128) / 256).min(255) as u8;
+            }
+        }
+        return out;
+    }
+    let mut acc = vec![0u32; ow_u];
     for oy in 0..oh as usize {
         acc.iter_mut().for_each(|a| *a = 0);
         for dy in 0..f_u {
@@ -138,6 +151,20 @@ mod tests {
         assert!((g.get_pixel(0, 0)[0] as f64 - s / 4.0).abs() <= 1.0);
         let same = gray_crop(&img, 0, 0, 10, 8, 1);
         assert_eq!(same.dimensions(), (10, 8));
+    }
+
+    #[test]
+    fn unscaled_crop_is_the_rounded_luma_of_each_pixel() {
+        let img = RgbImage::from_fn(13, 9, |x, y| {
+            image::Rgb([(x * 19) as u8, (y * 27 + x) as u8, 255 - (x * y) as u8])
+        });
+        let g = gray_crop(&img, 2, 1, 11, 9, 1);
+        assert_eq!(g.dimensions(), (9, 8));
+        for (x, y, v) in g.enumerate_pixels() {
+            let p = img.get_pixel(x + 2, y + 1).0;
+            let s = 77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32;
+            assert_eq!(v[0] as u32, (s + 128) / 256, "({x}, {y})");
+        }
     }
 
     #[test]
