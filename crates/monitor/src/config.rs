@@ -369,6 +369,12 @@ pub struct DetectConfig {
     /// frame (the keyframe) instead, at most this many times in a row before a
     /// library reference must confirm again (0 disables keyframes).
     pub keyframe_max_chain: u32,
+    /// With runway.json and a reference's runway corners: fit the camera pose
+    /// over the runway plane (6 degrees of freedom, intrinsics from camera.json)
+    /// to ground-point ↔ pixel matches instead of a free homography, and project
+    /// the runway's corners through it. References without corners and scenarios
+    /// without runway.json use the free homography either way.
+    pub plane_pose: bool,
 }
 
 impl Default for DetectConfig {
@@ -389,6 +395,7 @@ impl Default for DetectConfig {
             nearest_references: 3,
             max_scale_ratio: 16.0,
             keyframe_max_chain: 20,
+            plane_pose: true,
         }
     }
 }

@@ -25,6 +25,7 @@ pub mod decision;
 pub mod geometry;
 pub mod library;
 mod monitor;
+mod plane;
 mod pose;
 mod raster;
 

@@ -2,8 +2,9 @@
 
 use std::time::Instant;
 
-use glidepath_features::{find_homography, match_descriptors, RansacParams, Sift};
+use glidepath_features::{find_homography, match_descriptors, Match, RansacParams, Sift};
 use glidepath_geo::{haversine_m, LocalFrame};
+use glidepath_guidance::{Lens, RunwayModel};
 use glidepath_io::{Camera, Decision, Runway, Source};
 use glidepath_track::{Rect, Tracker, TrackerKind};
 use image::RgbImage;
@@ -14,7 +15,8 @@ use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
     near_edge_px, BBox, Quad, Reject,
 };
-use crate::library::ReferenceLibrary;
+use crate::library::{Reference, ReferenceLibrary};
+use crate::plane::{dlt, fit_plane_pose, Ground, PlanePose, PlaneRansac};
 use crate::pose::PoseEstimator;
 use crate::raster::{downscale_rgb, gray_crop, stretch_contrast};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
@@ -22,6 +24,10 @@ use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
 /// A clipped outline is rejected when every runway corner is at least this far
 /// ahead of the aircraft along its heading (metres; generous for GNSS error).
 const CLIPPED_MIN_AHEAD_M: f64 = 150.0;
+
+/// Ground points further than this from the runway frame's origin (metres) are
+/// not used: near the horizon a ray's ground point is ill-conditioned.
+const MAX_GROUND_M: f64 = 20_000.0;
 
 /// Counters over a run, for the summary.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -68,6 +74,8 @@ struct Detection {
     /// its w in front of the camera.
     h: M3,
     w_sign: f64,
+    /// The camera pose over the runway plane, when the plane model was fitted.
+    pose: Option<PlanePose>,
     /// The frame's keypoints (full-resolution pixels) and descriptors, to become the keyframe.
     frame_features: Option<FrameFeatures>,
 }
@@ -82,6 +90,7 @@ struct Fit {
     inliers: usize,
     h: M3,
     w_sign: f64,
+    pose: Option<PlanePose>,
 }
 
 /// A frame of this approach whose runway a detection established. When no
@@ -103,6 +112,117 @@ struct Keyframe {
     lib_index: usize,
     chain: u32,
     time_s: f64,
+    /// With the plane model: the keyframe's keypoints on the runway plane (from
+    /// its own pose; `None` for rays that miss the ground).
+    ground: Option<Vec<Option<Ground>>>,
+}
+
+/// What a frame's features are matched against.
+#[derive(Clone, Copy)]
+enum Target<'a> {
+    /// A library reference (index into the library).
+    Library(usize),
+    /// The keyframe.
+    Keyframe(&'a Keyframe),
+}
+
+/// The frame's keypoints: full-resolution pixels, and normalised image
+/// coordinates (undistorted) for the plane model.
+struct FramePoints {
+    pixels: Vec<[f64; 2]>,
+    normalised: Vec<Option<[f64; 2]>>,
+}
+
+/// What the plane model needs, built once per flight: the lens, the runway
+/// rectangle, and every reference keypoint's point on the runway plane.
+#[derive(Debug, Clone)]
+struct PlaneGeometry {
+    lens: Lens,
+    model: RunwayModel,
+    /// Per library reference: its keypoints on the plane (`None` for a keypoint
+    /// above the reference's horizon), or `None` without runway corners.
+    references: Vec<Option<Vec<Option<Ground>>>>,
+}
+
+impl PlaneGeometry {
+    fn new(camera: &Camera, runway: &Runway, lib: &ReferenceLibrary) -> Option<PlaneGeometry> {
+        let lens = Lens::new(camera).ok()?;
+        let model = RunwayModel::from_runway(runway).ok()?;
+        let references = lib
+            .references
+            .iter()
+            .map(|r| reference_ground(r, camera, &lens, &model))
+            .collect();
+        Some(PlaneGeometry {
+            lens,
+            model,
+            references,
+        })
+    }
+
+    fn normalised(&self, p: [f64; 2]) -> Option<[f64; 2]> {
+        self.lens
+            .pixel_to_normalised(p[0], p[1])
+            .ok()
+            .map(|(x, y)| [x, y])
+            .filter(|q| q[0].is_finite() && q[1].is_finite())
+    }
+}
+
+/// A reference's keypoints on the runway plane, through the homography from its
+/// runway corners (references.json) to the runway rectangle (runway.json). A
+/// reference taken with this camera (same image size) is undistorted first.
+fn reference_ground(
+    r: &Reference,
+    camera: &Camera,
+    lens: &Lens,
+    model: &RunwayModel,
+) -> Option<Vec<Option<Ground>>> {
+    if !r.has_corners {
+        return None;
+    }
+    let same_camera = r.width == camera.width && r.height == camera.height;
+    let to_plane = |p: [f64; 2]| -> Option<[f64; 2]> {
+        if same_camera {
+            lens.pixel_to_normalised(p[0], p[1])
+                .ok()
+                .map(|(x, y)| [x, y])
+        } else {
+            Some(p)
+        }
+    };
+    let src: Vec<[f64; 2]> = r
+        .corners
+        .iter()
+        .map(|&c| to_plane(c))
+        .collect::<Option<_>>()?;
+    let hm = dlt(&src, &model.corners, &[0, 1, 2, 3])?;
+    let w = |p: [f64; 2]| hm[(2, 0)] * p[0] + hm[(2, 1)] * p[1] + hm[(2, 2)];
+    let ws: Vec<f64> = src.iter().map(|&p| w(p)).collect();
+    let sign = if ws.iter().all(|&v| v > 0.0) {
+        1.0
+    } else if ws.iter().all(|&v| v < 0.0) {
+        -1.0
+    } else {
+        return None;
+    };
+    Some(
+        r.features
+            .keypoints
+            .iter()
+            .map(|k| {
+                let p = to_plane([k.x as f64, k.y as f64])?;
+                let wp = w(p) * sign;
+                if wp.is_nan() || wp <= 0.0 {
+                    return None;
+                }
+                let v = hm * nalgebra::Vector3::new(p[0], p[1], 1.0);
+                let g = [v[0] / v[2], v[1] / v[2]];
+                (g[0].is_finite() && g[1].is_finite() && g[0].hypot(g[1]) <= MAX_GROUND_M)
+                    .then_some(g)
+            })
+            .collect(),
+    )
 }
 
 /// The landing monitor. Create once per flight; call [`Monitor::step`] per frame.
@@ -114,6 +234,10 @@ pub struct Monitor {
     threshold_frame: Option<LocalFrame>,
     /// The vision-only pose estimator (runway.json and `[pose]`), built once.
     pose: Option<PoseEstimator>,
+    /// The plane model's geometry (runway.json, `detect.plane_pose`), built once.
+    plane: Option<PlaneGeometry>,
+    /// The plane pose of this frame's accepted detection, if any.
+    frame_pose: Option<PlanePose>,
     sift: Sift,
     sift_up: Sift,
     engine: DecisionEngine,
@@ -197,6 +321,10 @@ impl Monitor {
         let pose = runway
             .as_ref()
             .and_then(|r| PoseEstimator::new(r, &config.pose));
+        let plane = match (&runway, config.detect.plane_pose) {
+            (Some(r), true) => PlaneGeometry::new(&camera, r, &library),
+            _ => None,
+        };
         let threshold_frame = runway
             .as_ref()
             .map(|r| LocalFrame::new(r.threshold.lat, r.threshold.lon, r.threshold.alt_m));
@@ -210,6 +338,8 @@ impl Monitor {
             runway,
             threshold_frame,
             pose,
+            plane,
+            frame_pose: None,
             sift,
             sift_up,
             engine,
@@ -405,8 +535,16 @@ impl Monitor {
             Some(img) => self.vision(img, input.time_s, sample.as_ref(), &mut rec),
         }
 
-        if let (Source::Detect, Some(c), Some(p)) = (rec.source, rec.corners, &self.pose) {
-            rec.pose = p.estimate(&c, &self.camera);
+        if let (Source::Detect, Some(p)) = (rec.source, &self.pose) {
+            // The plane model's pose (fitted to every inlier, defined even when
+            // the runway's near end is behind the camera), else the polygon's.
+            rec.pose = match self.frame_pose {
+                Some(fp) => p.estimate_from_pose(&glidepath_guidance::CameraPose {
+                    rot_wc: fp.rot,
+                    centre: fp.centre(),
+                }),
+                None => rec.corners.and_then(|c| p.estimate(&c, &self.camera)),
+            };
         }
 
         // 3. Decision.
@@ -486,6 +624,7 @@ impl Monitor {
         rec: &mut FrameRecord,
     ) {
         let (w, h) = (img.width() as f64, img.height() as f64);
+        self.frame_pose = None;
         // Drop a track that no detection has confirmed for too long.
         let max_age = self.window(self.cfg.track.max_age_s, 2.0);
         if let Some(t) = self.last_detection_t {
@@ -608,17 +747,38 @@ impl Monitor {
                     if d.chain > 0 {
                         self.stats.keyframe_detections += 1;
                     }
+                    self.frame_pose = d.pose;
                     if let Some((points, descriptors)) = d.frame_features.take() {
+                        let r = &self.lib.references[d.lib_index];
+                        // With the plane model the keyframe's keypoints go on the
+                        // ground through its own pose.
+                        let ground = match (&self.plane, d.pose) {
+                            (Some(geo), Some(pose)) => Some(
+                                points
+                                    .iter()
+                                    .map(|&p| {
+                                        let (g, _) = pose.back_project(geo.normalised(p)?)?;
+                                        (g[0].hypot(g[1]) <= MAX_GROUND_M).then_some(g)
+                                    })
+                                    .collect(),
+                            ),
+                            _ => None,
+                        };
+                        let (corners, has_corners) = match (&self.plane, d.pose) {
+                            (Some(geo), Some(_)) => (geo.model.corners, true),
+                            _ => (r.corners, r.has_corners),
+                        };
                         self.keyframe = Some(Keyframe {
                             points,
                             descriptors,
                             h: d.h,
                             w_sign: d.w_sign,
-                            corners: self.lib.references[d.lib_index].corners,
-                            has_corners: self.lib.references[d.lib_index].has_corners,
+                            corners,
+                            has_corners,
                             lib_index: d.lib_index,
                             chain: d.chain,
                             time_s,
+                            ground,
                         });
                     }
                     if let Some((tb, _)) = tracked {
@@ -816,6 +976,13 @@ impl Monitor {
                 ]
             })
             .collect();
+        let frame = FramePoints {
+            normalised: match &self.plane {
+                Some(geo) => dst_all.iter().map(|&p| geo.normalised(p)).collect(),
+                None => Vec::new(),
+            },
+            pixels: dst_all,
+        };
 
         // Candidate references.
         let n = self.lib.references.len();
@@ -857,7 +1024,7 @@ impl Monitor {
                 }
                 break;
             }
-            match self.try_reference(*li, matches, &dst_all, f, w, h, sample) {
+            match self.try_target(Target::Library(*li), matches, &frame, f, w, h, sample) {
                 Ok(d) => {
                     found = Some(d);
                     break;
@@ -868,12 +1035,16 @@ impl Monitor {
                 }
             }
         }
-        if found.is_none() {
-            if let Some(kf) = &self.keyframe {
-                match self.try_keyframe(kf, &feats.descriptors, &dst_all, f, w, h, sample) {
-                    Ok(d) => found = Some(d),
-                    Err(e) => {
-                        if !e.is_empty() {
+        // When no library reference is accepted: the keyframe (see [`Keyframe`]),
+        // unless its chain is at its limit or it has too few matches.
+        if let (None, Some(kf)) = (&found, &self.keyframe) {
+            if kf.chain < dc.keyframe_max_chain {
+                let matches =
+                    match_descriptors(&kf.descriptors, &feats.descriptors, dc.ratio, false);
+                if matches.len() >= dc.min_matches {
+                    match self.try_target(Target::Keyframe(kf), &matches, &frame, f, w, h, sample) {
+                        Ok(d) => found = Some(d),
+                        Err(e) => {
                             self.stats.rejected += 1;
                             why = format!("{why}; keyframe: {e}");
                         }
@@ -884,60 +1055,12 @@ impl Monitor {
         match found {
             Some(mut d) => {
                 if self.cfg.detect.keyframe_max_chain > 0 {
-                    d.frame_features = Some((dst_all, feats.descriptors));
+                    d.frame_features = Some((frame.pixels, feats.descriptors));
                 }
                 Ok(d)
             }
             None => Err(why),
         }
-    }
-
-    /// Matches the frame against the keyframe (see [`Keyframe`]); an empty error
-    /// means the keyframe was not tried (chain too long, too few matches).
-    #[allow(clippy::too_many_arguments)]
-    fn try_keyframe(
-        &self,
-        kf: &Keyframe,
-        descriptors: &[[u8; 128]],
-        dst_all: &[[f64; 2]],
-        factor: f64,
-        w: u32,
-        h: u32,
-        sample: Option<&TelemetrySample>,
-    ) -> Result<Detection, String> {
-        let dc = &self.cfg.detect;
-        if kf.chain >= dc.keyframe_max_chain {
-            return Err(String::new());
-        }
-        let matches = match_descriptors(&kf.descriptors, descriptors, dc.ratio, false);
-        if matches.len() < dc.min_matches {
-            return Err(String::new());
-        }
-        let src: Vec<[f64; 2]> = matches.iter().map(|m| kf.points[m.query]).collect();
-        let dst: Vec<[f64; 2]> = matches.iter().map(|m| dst_all[m.train]).collect();
-        let fit = self.fit_polygon(
-            &src,
-            &dst,
-            &kf.corners,
-            kf.has_corners,
-            Some((&kf.h, kf.w_sign)),
-            factor,
-            w,
-            h,
-            sample,
-        )?;
-        Ok(Detection {
-            corners: fit.corners,
-            bbox: fit.bbox,
-            lib_index: kf.lib_index,
-            reference: None,
-            inliers: fit.inliers,
-            matches: matches.len(),
-            chain: kf.chain + 1,
-            h: fit.h,
-            w_sign: fit.w_sign,
-            frame_features: None,
-        })
     }
 
     /// Fits a homography from a reference's (or keyframe's) matched points to the
@@ -1054,51 +1177,181 @@ impl Monitor {
             inliers: inl,
             h: total,
             w_sign: total_sign,
+            pose: None,
         })
     }
 
+    /// One candidate (a library reference or the keyframe) against the frame's
+    /// matched features: the plane model when the candidate's keypoints are on
+    /// the runway plane, else a free homography; then every sanity check.
     #[allow(clippy::too_many_arguments)]
-    fn try_reference(
+    fn try_target(
         &self,
-        li: usize,
-        matches: &[glidepath_features::Match],
-        dst_all: &[[f64; 2]],
+        target: Target<'_>,
+        matches: &[Match],
+        frame: &FramePoints,
         factor: f64,
         w: u32,
         h: u32,
         sample: Option<&TelemetrySample>,
     ) -> Result<Detection, String> {
-        let r = &self.lib.references[li];
-        let src: Vec<[f64; 2]> = matches
-            .iter()
-            .map(|m| {
-                let k = r.features.keypoints[m.query];
-                [k.x as f64, k.y as f64]
-            })
-            .collect();
-        let dst: Vec<[f64; 2]> = matches.iter().map(|m| dst_all[m.train]).collect();
-        let fit = self.fit_polygon(
-            &src,
-            &dst,
-            &r.corners,
-            r.has_corners,
-            None,
-            factor,
-            w,
-            h,
-            sample,
-        )?;
+        let (lib_index, reference, chain) = match target {
+            Target::Library(li) => (li, Some(self.lib.references[li].index), 0),
+            Target::Keyframe(kf) => (kf.lib_index, None, kf.chain + 1),
+        };
+        let ground = match target {
+            Target::Library(li) => self
+                .plane
+                .as_ref()
+                .and_then(|g| g.references.get(li))
+                .and_then(|g| g.as_deref()),
+            Target::Keyframe(kf) => kf.ground.as_deref(),
+        };
+        let fit = match (&self.plane, ground) {
+            (Some(geo), Some(ground)) => {
+                let (mut g, mut n) = (Vec::new(), Vec::new());
+                for m in matches {
+                    if let (Some(Some(a)), Some(Some(b))) =
+                        (ground.get(m.query), frame.normalised.get(m.train))
+                    {
+                        g.push(*a);
+                        n.push(*b);
+                    }
+                }
+                self.fit_pose(geo, &g, &n, matches.len(), factor, w, h, sample)?
+            }
+            _ => {
+                let src: Vec<[f64; 2]> = match target {
+                    Target::Library(li) => {
+                        let kp = &self.lib.references[li].features.keypoints;
+                        matches
+                            .iter()
+                            .map(|m| [kp[m.query].x as f64, kp[m.query].y as f64])
+                            .collect()
+                    }
+                    Target::Keyframe(kf) => matches.iter().map(|m| kf.points[m.query]).collect(),
+                };
+                let dst: Vec<[f64; 2]> = matches.iter().map(|m| frame.pixels[m.train]).collect();
+                let (corners, has_corners, pre) = match target {
+                    Target::Library(li) => {
+                        let r = &self.lib.references[li];
+                        (r.corners, r.has_corners, None)
+                    }
+                    Target::Keyframe(kf) => (kf.corners, kf.has_corners, Some((&kf.h, kf.w_sign))),
+                };
+                self.fit_polygon(&src, &dst, &corners, has_corners, pre, factor, w, h, sample)?
+            }
+        };
         Ok(Detection {
             corners: fit.corners,
             bbox: fit.bbox,
-            lib_index: li,
-            reference: Some(r.index),
+            lib_index,
+            reference,
             inliers: fit.inliers,
             matches: matches.len(),
-            chain: 0,
+            chain,
             h: fit.h,
             w_sign: fit.w_sign,
+            pose: fit.pose,
             frame_features: None,
+        })
+    }
+
+    /// The plane model: the camera pose fitted to ground-point ↔ image-point
+    /// matches (see [`crate::plane`]), and the runway rectangle of runway.json
+    /// projected through it. `total` is the number of good matches (the inlier
+    /// ratio is taken over all of them, also those without a ground point).
+    #[allow(clippy::too_many_arguments)]
+    fn fit_pose(
+        &self,
+        geo: &PlaneGeometry,
+        ground: &[Ground],
+        norm: &[[f64; 2]],
+        total: usize,
+        factor: f64,
+        w: u32,
+        h: u32,
+        sample: Option<&TelemetrySample>,
+    ) -> Result<Fit, String> {
+        let dc = &self.cfg.detect;
+        let lens = &geo.lens;
+        let params = PlaneRansac {
+            threshold: dc.ransac_threshold_px * factor / lens.fx.max(lens.fy),
+            max_iters: dc.ransac_iters,
+            confidence: 0.995,
+            seed: 0x6c69_6465,
+        };
+        let fit = fit_plane_pose(ground, norm, &params).map_err(|e| e.to_string())?;
+        let inl = fit.count;
+        if inl < dc.min_inliers {
+            return Err(format!("{inl} inliers (< {})", dc.min_inliers));
+        }
+        if (inl as f64) < dc.min_inlier_ratio * total as f64 {
+            return Err(format!("{inl} of {total} matches are inliers"));
+        }
+        let pose = fit.pose;
+        let corners = geo.model.corners;
+        let depth = |g: Ground| pose.camera_point(g)[2];
+        if !(depth(corners[1]) > 0.0 && depth(corners[2]) > 0.0) {
+            return Err("the runway's far end is behind the camera".into());
+        }
+        let hn = pose.homography();
+        if near_below_far(&hn, &corners, 1.0) == Some(false) {
+            return Err(Reject::NearAboveFar.to_string());
+        }
+        // Ground nearer than any the frame can see is outside the frame: clip the
+        // runway there (with a factor 2 of margin) rather than at the camera, so
+        // that the outline of a runway passing under the aircraft stays finite.
+        let tl = geo.normalised([0.0, 0.0]);
+        let br = geo.normalised([w as f64, h as f64]);
+        let far_depth = depth(corners[1]).max(depth(corners[2]));
+        let visible = match (tl, br) {
+            (Some(a), Some(b)) => pose.min_visible_depth(a[0], b[0], a[1], b[1]),
+            _ => None,
+        };
+        let clip = visible.map_or(0.0, |d| 0.5 * d).max(1e-3 * far_depth);
+        let ground_poly = clip_polygon(&corners, |g| depth(g) - clip);
+        if ground_poly.len() < 3 {
+            return Err(Reject::Degenerate.to_string());
+        }
+        let all_in_front = ground_poly.len() == 4 && corners.iter().all(|&c| depth(c) > clip);
+        let mut mapped = Vec::with_capacity(ground_poly.len());
+        for &g in &ground_poly {
+            let n = pose
+                .project(g)
+                .ok_or_else(|| Reject::Degenerate.to_string())?;
+            mapped.push(lens.normalised_to_pixel(n[0], n[1]));
+        }
+        // The rectangle seen from above with y to the right, as in an image.
+        let seen: Vec<[f64; 2]> = ground_poly.iter().map(|g| [g[0], -g[1]]).collect();
+        let bbox = check_polygon_general(
+            &seen,
+            &mapped,
+            all_in_front,
+            w as f64,
+            h as f64,
+            dc.min_area_px,
+        )
+        .map_err(|e| e.to_string())?;
+        let quad: Option<Quad> = all_in_front.then(|| [mapped[0], mapped[1], mapped[2], mapped[3]]);
+        if let Some(c) = quad {
+            self.check_size(&c, sample).map_err(|e| e.to_string())?;
+        } else {
+            self.check_clipped(sample).map_err(|e| e.to_string())?;
+        }
+        // The map ground → pixels (exact without lens distortion), for the record.
+        let k = [
+            [lens.fx, 0.0, lens.cx],
+            [0.0, lens.fy, lens.cy],
+            [0.0, 0.0, 1.0],
+        ];
+        Ok(Fit {
+            corners: quad,
+            bbox,
+            inliers: inl,
+            h: compose(&k, &hn),
+            w_sign: 1.0,
+            pose: Some(pose),
         })
     }
 
@@ -1182,6 +1435,25 @@ fn map_polygon(h: &[[f64; 3]; 3], quad: &Quad, w_sign: f64) -> Option<MappedPoly
         mapped.push(apply_homography(h, p)?.0);
     }
     Some((clipped, mapped, all_in_front))
+}
+
+/// The part of polygon `poly` where the affine function `f` is positive
+/// (Sutherland–Hodgman against one line).
+fn clip_polygon(poly: &[[f64; 2]], f: impl Fn([f64; 2]) -> f64) -> Vec<[f64; 2]> {
+    let n = poly.len();
+    let mut out = Vec::with_capacity(n + 2);
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        let (fa, fb) = (f(a), f(b));
+        if fa > 0.0 {
+            out.push(a);
+        }
+        if (fa > 0.0) != (fb > 0.0) {
+            let t = fa / (fa - fb);
+            out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+        }
+    }
+    out
 }
 
 /// Whether box `b`'s size (the square root of its area) differs from `a`'s by
@@ -1330,6 +1602,19 @@ mod tests {
         let neg = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
         let (_, w2) = apply_homography(&compose(&neg, &t), [1.0, 1.0]).unwrap();
         assert!(w2 < 0.0);
+    }
+
+    #[test]
+    fn polygons_clip_where_the_function_is_positive() {
+        let sq = [[0.0, 0.0], [0.0, 10.0], [10.0, 10.0], [10.0, 0.0]];
+        // Keep y > 4: a rectangle 10 wide, 6 high.
+        let c = clip_polygon(&sq, |p| p[1] - 4.0);
+        assert_eq!(c.len(), 4);
+        assert!((crate::geometry::signed_area(&c).abs() - 60.0).abs() < 1e-9);
+        // Cutting one corner off gives a pentagon.
+        assert_eq!(clip_polygon(&sq, |p| 15.0 - p[0] - p[1]).len(), 5);
+        assert_eq!(clip_polygon(&sq, |p| p[1] - 20.0).len(), 0);
+        assert_eq!(clip_polygon(&sq, |p| p[1] + 1.0), sq.to_vec());
     }
 
     #[test]

@@ -1,7 +1,9 @@
 //! The vision-only pose: where the aircraft is relative to the runway, from the
 //! detected polygon, `camera.json` and `runway.json` alone (no GNSS).
 
-use glidepath_guidance::{estimate_pose, GuidanceConfig, RunwayModel};
+use glidepath_guidance::{
+    estimate_pose, guidance_from_pose, CameraPose, GuidanceConfig, RunwayModel,
+};
 use glidepath_io::{Camera, PoseEstimate, Runway};
 
 use crate::config::PoseConfig;
@@ -38,6 +40,19 @@ impl PoseEstimator {
         let g = estimate_pose(corners, camera, &self.model, &self.config)
             .ok()?
             .guidance(&self.config);
+        Self::to_estimate(&g)
+    }
+
+    /// The guidance of a camera pose already fitted (the detection's plane
+    /// model), `None` when a value is non-finite or the camera is not above the runway.
+    pub(crate) fn estimate_from_pose(&self, pose: &CameraPose) -> Option<PoseEstimate> {
+        if pose.centre[2].is_nan() || pose.centre[2] <= 0.0 {
+            return None;
+        }
+        Self::to_estimate(&guidance_from_pose(pose, &self.config))
+    }
+
+    fn to_estimate(g: &glidepath_guidance::Guidance) -> Option<PoseEstimate> {
         let p = PoseEstimate {
             along_m: g.along_track_m,
             lateral_m: g.lateral_m,
@@ -116,6 +131,20 @@ mod tests {
         let h = 1000.0 * 3.5f64.to_radians().tan();
         assert!((p.height_m - h).abs() < 0.5, "{p:?}");
         assert!((p.glide_deviation_deg - 0.5).abs() < 0.05, "{p:?}");
+    }
+
+    #[test]
+    fn position_from_a_fitted_camera_pose_and_none_below_the_runway() {
+        let est = PoseEstimator::new(&runway(), &PoseConfig::default()).unwrap();
+        let base = Matrix3::new(0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 0.0);
+        let h = 1000.0 * 3.5f64.to_radians().tan();
+        let pose = CameraPose::from_camera_to_world(base, Vector3::new(-1000.0, 20.0, h));
+        let p = est.estimate_from_pose(&pose).unwrap();
+        assert!((p.along_m - 1000.0).abs() < 1e-9 && (p.lateral_m - 20.0).abs() < 1e-9);
+        assert!((p.height_m - h).abs() < 1e-9);
+        assert!((p.glide_deviation_deg - 0.5).abs() < 1e-6, "{p:?}");
+        let below = CameraPose::from_camera_to_world(base, Vector3::new(-1000.0, 0.0, -5.0));
+        assert_eq!(est.estimate_from_pose(&below), None);
     }
 
     #[test]
