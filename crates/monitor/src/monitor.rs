@@ -238,6 +238,10 @@ pub struct Monitor {
     plane: Option<PlaneGeometry>,
     /// The plane pose of this frame's accepted detection, if any.
     frame_pose: Option<PlanePose>,
+    /// The last accepted detection's plane pose and time, and the camera's
+    /// velocity (runway frame, m/s) between the last two such detections.
+    det_pose: Option<(f64, PlanePose)>,
+    pose_velocity: Option<nalgebra::Vector3<f64>>,
     sift: Sift,
     sift_up: Sift,
     engine: DecisionEngine,
@@ -340,6 +344,8 @@ impl Monitor {
             pose,
             plane,
             frame_pose: None,
+            det_pose: None,
+            pose_velocity: None,
             sift,
             sift_up,
             engine,
@@ -388,6 +394,8 @@ impl Monitor {
         self.last_ref = None;
         self.keyframe = None;
         self.growth = None;
+        self.det_pose = None;
+        self.pose_velocity = None;
     }
 
     /// Processes one frame. Never fails: problems show in the record's `note`,
@@ -707,7 +715,10 @@ impl Monitor {
         let grown = match (tracked, self.det_box) {
             (Some((tb, _)), Some(db)) => scale_changed(&db, &tb, self.cfg.track.refine_on_scale),
             _ => false,
-        };
+        } || self.pose_scale_change(time_s).is_some_and(|k| {
+            let limit = self.cfg.track.refine_on_scale;
+            limit > 1.0 && (k > limit || k < 1.0 / limit)
+        });
         let need_detect = tracked.is_none()
             || self.frames_since_detect >= self.cfg.track.refine_every
             || self.tracker.is_none()
@@ -802,6 +813,17 @@ impl Monitor {
                         }
                         _ => None,
                     };
+                    // The camera's velocity between consecutive plane poses.
+                    self.pose_velocity = match (self.det_pose, d.pose) {
+                        (Some((t0, p0)), Some(p1))
+                            if consistent && time_s > t0 && time_s - t0 <= max_age =>
+                        {
+                            Some((p1.centre() - p0.centre()) / (time_s - t0))
+                                .filter(|v| v.iter().all(|x| x.is_finite()))
+                        }
+                        _ => None,
+                    };
+                    self.det_pose = d.pose.map(|p| (time_s, p));
                     self.restart_tracker(img, &d.bbox);
                     self.frames_since_detect = 0;
                     self.last_detection_t = Some(time_s);
@@ -839,6 +861,24 @@ impl Monitor {
         }
         self.last_box = rec.bbox;
         self.last_corners = rec.corners;
+    }
+
+    /// With the plane model: how much larger the ground near the aircraft looks
+    /// now than at the last detection, predicted from the last two detections'
+    /// poses (constant velocity, the last rotation). The point is the ground
+    /// seen halfway between the image centre and the bottom edge, the runway's
+    /// near part at close range; its image scale goes as 1/depth. A tracker's
+    /// box cannot show this growth once the runway overflows the frame, but the
+    /// last detection's frame (the template, the keyframe) goes stale all the
+    /// same, fastest at close range.
+    fn pose_scale_change(&self, time_s: f64) -> Option<f64> {
+        let ((t1, p1), v, geo) = (self.det_pose?, self.pose_velocity?, self.plane.as_ref()?);
+        let dt = time_s - t1;
+        if !(dt.is_finite() && dt >= 0.0) {
+            return None;
+        }
+        let y = (self.camera.height as f64 - geo.lens.cy) / (2.0 * geo.lens.fy);
+        p1.scale_change_at([0.0, y], &(v * dt))
     }
 
     /// The margin around the tracked box for the region of interest: at least

@@ -77,6 +77,16 @@ impl PlanePose {
         (p[0].is_finite() && p[1].is_finite()).then_some(([p[0], p[1]], s))
     }
 
+    /// How much larger (image scale, 1/depth) the ground point seen through the
+    /// normalised image point `n` looks after the camera has moved by `moved`
+    /// (runway frame, metres) with the same rotation; `None` when the ray misses
+    /// the ground or the point ends up behind the camera.
+    pub fn scale_change_at(&self, n: [f64; 2], moved: &Vector3<f64>) -> Option<f64> {
+        let (g, d0) = self.back_project(n)?;
+        let d1 = (self.rot * (Vector3::new(g[0], g[1], 0.0) - (self.centre() + moved)))[2];
+        (d1 > MIN_DEPTH && d0 > MIN_DEPTH).then(|| d0 / d1)
+    }
+
     /// The smallest depth of any ground point seen through the normalised
     /// image rectangle `[x0, x1] × [y0, y1]` (the frame). For a plane, 1/depth
     /// is affine in the image coordinates, so its maximum over the rectangle is
@@ -822,6 +832,27 @@ mod tests {
         let same = [[0.1, 0.1]; 6];
         let g6: Vec<Ground> = (0..6).map(|i| [i as f64, (i * i) as f64]).collect();
         assert!(fit_plane_pose(&g6, &same, &p).is_err());
+    }
+
+    #[test]
+    fn scale_change_of_the_ground_ahead_as_the_camera_moves() {
+        let cam = camera(300.0, 15.0, 0.0, 0.0, 0.0);
+        // The ray 0.1 below the axis meets the ground 150 m ahead (depth 150).
+        let n = [0.0, 0.1];
+        assert_eq!(cam.scale_change_at(n, &Vector3::zeros()), Some(1.0));
+        let k = cam
+            .scale_change_at(n, &Vector3::new(50.0, 0.0, 0.0))
+            .unwrap();
+        assert!((k - 1.5).abs() < 1e-9, "{k}");
+        // Moving away shrinks it; overflying it puts it behind the camera.
+        assert!(
+            cam.scale_change_at(n, &Vector3::new(-150.0, 0.0, 0.0))
+                .unwrap()
+                < 1.0
+        );
+        assert_eq!(cam.scale_change_at(n, &Vector3::new(200.0, 0.0, 0.0)), None);
+        // A ray above the horizon sees no ground.
+        assert_eq!(cam.scale_change_at([0.0, -0.1], &Vector3::zeros()), None);
     }
 
     #[test]
