@@ -109,7 +109,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for (i, path) in frames.iter().enumerate() {
         let mut img = image::open(path)
             .with_context(|| format!("frame {i}: cannot decode {}", path.display()))?
-            .to_rgb8();
+            .into_rgb8();
         let (rect, conf, lost) = if i == 0 {
             tracker
                 .init(&img, init)

@@ -102,7 +102,7 @@ pub fn load_image_checked(
         .map_err(|e| IoError::file(path, e))?
         .decode()
         .map_err(|e| IoError::format(path, format!("cannot decode image: {e}")))?
-        .to_rgb8();
+        .into_rgb8();
     check_size(path, img.width(), img.height(), camera, camera_path)?;
     Ok(img)
 }
