@@ -112,12 +112,20 @@ pub fn downscale_rgb(img: &RgbImage, factor: u32) -> RgbImage {
         acc.iter_mut().for_each(|a| *a = 0);
         for dy in 0..f_u {
             let row = &raw[(oy * f_u + dy) * stride..(oy * f_u + dy) * stride + ow_u * f_u * 3];
-            for ox in 0..ow_u {
-                let px = &row[ox * f_u * 3..(ox + 1) * f_u * 3];
-                for p in px.chunks_exact(3) {
-                    acc[ox * 3] += p[0] as u32;
-                    acc[ox * 3 + 1] += p[1] as u32;
-                    acc[ox * 3 + 2] += p[2] as u32;
+            // The usual factors with the block width known at compile time (unrolled).
+            match f_u {
+                2 => add_blocks::<2>(row, &mut acc),
+                3 => add_blocks::<3>(row, &mut acc),
+                4 => add_blocks::<4>(row, &mut acc),
+                _ => {
+                    for ox in 0..ow_u {
+                        let px = &row[ox * f_u * 3..(ox + 1) * f_u * 3];
+                        for p in px.chunks_exact(3) {
+                            acc[ox * 3] += p[0] as u32;
+                            acc[ox * 3 + 1] += p[1] as u32;
+                            acc[ox * 3 + 2] += p[2] as u32;
+                        }
+                    }
                 }
             }
         }
@@ -127,6 +135,18 @@ pub fn downscale_rgb(img: &RgbImage, factor: u32) -> RgbImage {
         }
     }
     out
+}
+
+/// Adds each block of `F` RGB pixels of `row` to its output pixel's sums in `acc`.
+#[inline(always)]
+fn add_blocks<const F: usize>(row: &[u8], acc: &mut [u32]) {
+    for (a, px) in acc.chunks_exact_mut(3).zip(row.chunks_exact(3 * F)) {
+        for p in px.chunks_exact(3) {
+            a[0] += p[0] as u32;
+            a[1] += p[1] as u32;
+            a[2] += p[2] as u32;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -175,6 +195,25 @@ mod tests {
         let d = downscale_rgb(&img, 2);
         assert_eq!(d.dimensions(), (2, 2));
         assert_eq!(d.get_pixel(1, 1).0, [100, 50, 7]);
+        // Every factor (the unrolled ones and the general loop) is the rounded block mean.
+        let img = RgbImage::from_fn(23, 17, |x, y| {
+            image::Rgb([(x * 11 + y) as u8, (y * 13) as u8, (x * y) as u8])
+        });
+        for f in 1..=5u32 {
+            let d = downscale_rgb(&img, f);
+            assert_eq!(d.dimensions(), (23 / f, 17 / f));
+            for (x, y, p) in d.enumerate_pixels() {
+                for c in 0..3 {
+                    let mut s = 0u32;
+                    for dy in 0..f {
+                        for dx in 0..f {
+                            s += img.get_pixel(x * f + dx, y * f + dy)[c] as u32;
+                        }
+                    }
+                    assert_eq!(p[c] as u32, (s + f * f / 2) / (f * f), "f {f} ({x}, {y})");
+                }
+            }
+        }
     }
 }
 
