@@ -231,7 +231,8 @@ fn minimal(src: &[[f64; 2]], dst: &[[f64; 2]], s: &[usize]) -> Option<M3> {
     normalise_h(mul(&inv_normaliser(&td), &mul(&hn, &ts)))
 }
 
-/// Eigenvector of the smallest eigenvalue of a symmetric 9 × 9 matrix (cyclic Jacobi).
+/// Eigenvector of the smallest eigenvalue of a symmetric 9 × 9 matrix (cyclic Jacobi,
+/// each rotation updating the symmetric pair of entries once).
 fn smallest_eigvec(mut a: [[f64; 9]; 9]) -> [f64; 9] {
     let mut v = [[0.0; 9]; 9];
     for (i, r) in v.iter_mut().enumerate() {
@@ -251,21 +252,37 @@ fn smallest_eigvec(mut a: [[f64; 9]; 9]) -> [f64; 9] {
                 if a[p][q].abs() < 1e-300 {
                     continue;
                 }
+                // An entry below the rounding of both diagonal entries is zero (the
+                // rotation would not change them; Numerical Recipes' test).
+                let g = 100.0 * a[p][q].abs();
+                if a[p][p].abs() + g == a[p][p].abs() && a[q][q].abs() + g == a[q][q].abs() {
+                    a[p][q] = 0.0;
+                    a[q][p] = 0.0;
+                    continue;
+                }
                 let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
                 let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
                 let t = if theta == 0.0 { 1.0 } else { t };
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
+                // A ← JᵀAJ on the symmetric matrix: rows and columns p, q rotate
+                // together, the (p, q) entry becomes zero and the diagonal moves by t·a_pq.
+                let apq = a[p][q];
                 for k in 0..9 {
+                    if k == p || k == q {
+                        continue;
+                    }
                     let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
+                    let (np, nq) = (c * akp - s * akq, s * akp + c * akq);
+                    a[k][p] = np;
+                    a[p][k] = np;
+                    a[k][q] = nq;
+                    a[q][k] = nq;
                 }
-                for k in 0..9 {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
+                a[p][p] -= t * apq;
+                a[q][q] += t * apq;
+                a[p][q] = 0.0;
+                a[q][p] = 0.0;
                 for r in v.iter_mut() {
                     let (vp, vq) = (r[p], r[q]);
                     r[p] = c * vp - s * vq;
@@ -708,6 +725,42 @@ mod tests {
         bad[3][0] = f64::NAN;
         assert!(find_homography(&bad, &bad, &RansacParams::default()).is_err());
         assert!(find_homography(&bad[..5], &bad[..6], &RansacParams::default()).is_err());
+    }
+
+    #[test]
+    fn eigvec_of_a_dense_symmetric_matrix() {
+        // M = BᵀB for a pseudo-random B: e must be a unit eigenvector whose eigenvalue is
+        // not above any Rayleigh quotient (here: of the basis vectors and of a few others).
+        let mut rng = Rng(12345);
+        let b: Vec<[f64; 9]> = (0..14)
+            .map(|_| std::array::from_fn(|_| rng.next() as f64 / u64::MAX as f64 - 0.5))
+            .collect();
+        let mut m = [[0.0; 9]; 9];
+        for r in &b {
+            for i in 0..9 {
+                for j in 0..9 {
+                    m[i][j] += r[i] * r[j];
+                }
+            }
+        }
+        let e = smallest_eigvec(m);
+        let mv = |v: &[f64; 9]| -> [f64; 9] {
+            std::array::from_fn(|i| (0..9).map(|j| m[i][j] * v[j]).sum())
+        };
+        let dot = |x: &[f64; 9], y: &[f64; 9]| (0..9).map(|i| x[i] * y[i]).sum::<f64>();
+        assert!((dot(&e, &e) - 1.0).abs() < 1e-12);
+        let me = mv(&e);
+        let lam = dot(&e, &me);
+        assert!(
+            (0..9).all(|i| (me[i] - lam * e[i]).abs() < 1e-10),
+            "{me:?} {lam}"
+        );
+        for r in &b {
+            let n = dot(r, r).sqrt();
+            let u: [f64; 9] = std::array::from_fn(|i| r[i] / n);
+            assert!(lam <= dot(&u, &mv(&u)) + 1e-12);
+        }
+        assert!((0..9).all(|i| lam <= m[i][i] + 1e-12));
     }
 
     #[test]
