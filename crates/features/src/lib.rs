@@ -12,10 +12,12 @@
 pub mod draw;
 pub mod homography;
 pub mod matching;
+pub mod normalize;
 pub mod sift;
 
 pub use homography::find_homography;
 pub use matching::match_descriptors;
+pub use normalize::{Clahe, Normalize};
 pub use sift::{Sift, SiftParams};
 
 /// Errors of this crate.
