@@ -179,6 +179,34 @@ def main():
               % (n, len(k1), len(k2), n, len(mm), o_ok, o_err, len(kp1), len(kpn), n, len(good), c_ok, c_err,
                  o_ok / max(c_ok, 1)))
 
+    print("\n== graf quality with photometric normalisation of both images (sift.normalize; "
+          "ratio 0.75, correct = within 3 px) ==")
+    for extra in (["--normalize", "stretch"], ["--normalize", "clahe", "--clip", "2"], ["--normalize", "clahe"],
+                  ["--normalize", "clahe", "--clip", "4"], ["--normalize", "clahe", "--blur", "1"]):
+        row = []
+        for n in (2, 3, 4):
+            h = read_h(n)
+            o = run(a.bin, "pair", gpaths[1], gpaths[n], *extra)
+            k1, k2 = np.array(o["kp1"]), np.array(o["kp2"])
+            mm = np.array(o["matches"], int).reshape(-1, 2)
+            ok = int(np.sum(np.linalg.norm(project(h, k1[mm[:, 0], :2]) - k2[mm[:, 1], :2], axis=1) < 3)) if len(mm) else 0
+            row.append("1->%d %4d correct of %4d" % (n, ok, len(mm)))
+        print("ours %-32s %s" % (" ".join(extra), " | ".join(row)))
+
+    print("\n== normalisation speed (one thread): ours vs OpenCV createCLAHE, 64-px tiles, clip 3 ==")
+    for size in ((640, 360), (1280, 720)):
+        g = cv2.resize(g1, size, interpolation=cv2.INTER_LINEAR)
+        p = os.path.join(tmp, "norm_%dx%d.png" % size)
+        cv2.imwrite(p, g)
+        cl = cv2.createCLAHE(clipLimit=3.0, tileGridSize=(-(-size[0] // 64), -(-size[1] // 64)))
+        cv_ms = cv_time(lambda: cl.apply(g), 20)
+        o = run(a.bin, "normalize", p, "--reps", 20)
+        print("%4dx%-4d CLAHE ours %5.2f ms (OpenCV %5.2f ms, ratio %.2f) | stretch %5.2f ms | blur sigma 1 %5.2f ms | "
+              "SIFT on the frame %6.1f ms: CLAHE adds %.1f %%"
+              % (size[0], size[1], o["clahe"]["ms_min"], cv_ms[0], o["clahe"]["ms_min"] / cv_ms[0],
+                 o["stretch"]["ms_min"], o["blur1"]["ms_min"], o["sift"]["ms_min"],
+                 100 * o["clahe"]["ms_min"] / o["sift"]["ms_min"]))
+
     if a.skip_kornia:
         return 0
     print("\n== agreement with kornia-imgproc 0.2 SIFT (same gray image, one thread each, 1 run) ==")

@@ -7,6 +7,11 @@
 //!   `N × 128` u8 descriptor files.
 //! - `features_bench pair IMG1 IMG2 [--ratio R]` prints keypoints of both, ratio-test
 //!   matches and the estimated homography as JSON.
+//! - `features_bench normalize IMG [--size WxH] [--reps N]` times the photometric
+//!   normalisation options (CLAHE, stretch, pre-blur) and SIFT on the same gray image
+//!   (resized to `WxH` if given) and prints JSON.
+//! - `detect` and `pair` take `--normalize none|stretch|clahe [--clip C] [--tile PX]
+//!   [--blur SIGMA]` (default none, as OpenCV).
 //! - `features_bench kornia IMG [--reps N] [--no-upsample]` runs ours and
 //!   kornia-imgproc 0.2's SIFT (one thread each) on the same gray image and prints their
 //!   times and keypoint agreement as JSON.
@@ -17,8 +22,9 @@ mod kornia;
 
 use std::time::Instant;
 
+use glidepath_features::normalize::gaussian_blur_raw;
 use glidepath_features::{
-    find_homography, match_descriptors, Features, RansacParams, Sift, SiftParams,
+    find_homography, match_descriptors, Clahe, Features, Normalize, RansacParams, Sift, SiftParams,
 };
 
 fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
@@ -60,8 +66,34 @@ fn params(args: &[String]) -> SiftParams {
             .position(|a| a == "--max")
             .and_then(|i| args.get(i + 1))
             .and_then(|v| v.parse().ok()),
+        normalize: normalization(args),
+        pre_blur_sigma: arg(args, "--blur", 0.0f32),
         ..SiftParams::default()
     }
+}
+
+fn normalization(args: &[String]) -> Normalize {
+    let clahe = Clahe {
+        tile_px: arg(args, "--tile", Clahe::default().tile_px),
+        clip_limit: arg(args, "--clip", Clahe::default().clip_limit),
+    };
+    match arg(args, "--normalize", String::from("none")).as_str() {
+        "none" => Normalize::None,
+        "stretch" => Normalize::Stretch,
+        "clahe" => Normalize::Clahe(clahe),
+        other => panic!("--normalize {other}: expected none, stretch or clahe"),
+    }
+}
+
+/// min and median wall ms of `reps` calls of `f`.
+fn time_ms(reps: usize, mut f: impl FnMut()) -> (f64, f64) {
+    let mut t = Vec::new();
+    for _ in 0..reps.max(1) {
+        let s = Instant::now();
+        f();
+        t.push(s.elapsed().as_secs_f64() * 1e3);
+    }
+    stats(t)
 }
 
 fn read_desc(path: &str) -> Vec<[u8; 128]> {
@@ -126,6 +158,52 @@ fn main() {
                 serde_json::json!({"ms_min": min, "ms_median": med, "cpu_ms_min": cpu_min,
                     "cpu_ms_median": cpu_med, "matches": n, "query": q.len(), "train": t.len()})
             );
+        }
+        Some("normalize") => {
+            let mut img = image::open(&args[1]).unwrap().to_luma8();
+            let size = arg(&args, "--size", String::new());
+            if let Some((w, h)) = size.split_once('x') {
+                let (w, h) = (w.parse().unwrap(), h.parse().unwrap());
+                img = image::imageops::resize(&img, w, h, image::imageops::FilterType::Triangle);
+            }
+            let reps = arg(&args, "--reps", 20usize);
+            let (w, h) = (img.width() as usize, img.height() as usize);
+            let mut out = serde_json::Map::new();
+            for (name, n) in [
+                ("clahe", Normalize::Clahe(Clahe::default())),
+                ("stretch", Normalize::Stretch),
+            ] {
+                let (min, med) = time_ms(reps, || {
+                    std::hint::black_box(n.apply(&img));
+                });
+                out.insert(
+                    name.into(),
+                    serde_json::json!({"ms_min": min, "ms_median": med}),
+                );
+            }
+            let (min, med) = time_ms(reps, || {
+                let mut b = img.as_raw().clone();
+                gaussian_blur_raw(&mut b, w, h, 1.0);
+                std::hint::black_box(b);
+            });
+            out.insert(
+                "blur1".into(),
+                serde_json::json!({"ms_min": min, "ms_median": med}),
+            );
+            let mut sift = Sift::new(SiftParams {
+                max_features: Some(1500),
+                ..SiftParams::default()
+            });
+            let (min, med) = time_ms(reps.min(5), || {
+                std::hint::black_box(sift.detect_and_compute(&img, None).unwrap());
+            });
+            out.insert(
+                "sift".into(),
+                serde_json::json!({"ms_min": min, "ms_median": med}),
+            );
+            out.insert("width".into(), w.into());
+            out.insert("height".into(), h.into());
+            println!("{}", serde_json::Value::Object(out));
         }
         Some("pair") => {
             let ratio = arg(&args, "--ratio", 0.75f32);

@@ -146,6 +146,21 @@ impl Config {
             "sift.max_frame_features",
             "must be >= 8",
         )?;
+        check(
+            (8..=4096).contains(&s.clahe_tile_px),
+            "sift.clahe_tile_px",
+            "must be 8..=4096",
+        )?;
+        check(
+            (1.0..=256.0).contains(&s.clahe_clip_limit),
+            "sift.clahe_clip_limit",
+            "must be in [1, 256]",
+        )?;
+        check(
+            (0.0..=4.0).contains(&s.pre_blur_sigma),
+            "sift.pre_blur_sigma",
+            "must be in [0, 4]",
+        )?;
         let d = &self.detect;
         check(
             d.ratio > 0.0 && d.ratio <= 1.0,
@@ -280,6 +295,33 @@ pub struct SiftConfig {
     pub max_frame_features: usize,
     /// Cache reference features in `refs/.glidepath-cache/` keyed by file hash and options.
     pub cache: bool,
+    /// Photometric normalisation of the grey image SIFT runs on, applied the same way
+    /// to references and to frames (or frame regions): `"none"`, `"stretch"` (global,
+    /// 1st..99th percentile to 0..255) or `"clahe"` (contrast-limited adaptive
+    /// histogram equalisation). Dusk and haze compress grey levels under SIFT's
+    /// absolute contrast threshold; see `docs/features.md` for the measurements
+    /// behind the default.
+    pub normalize: NormalizeMethod,
+    /// CLAHE tile side, pixels of the image SIFT runs on (8..=4096).
+    pub clahe_tile_px: u32,
+    /// CLAHE clip limit, a multiple of a tile's mean histogram bin (1..=256; 1 is no
+    /// equalisation).
+    pub clahe_clip_limit: f32,
+    /// σ (pixels) of a Gaussian pre-blur of the grey image before normalisation, for
+    /// references and frames alike; 0 disables it (0..=4).
+    pub pre_blur_sigma: f32,
+}
+
+/// Which photometric normalisation SIFT's input gets (`sift.normalize`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NormalizeMethod {
+    /// The grey image as decoded.
+    None,
+    /// Global linear stretch of the 1st..99th percentile.
+    Stretch,
+    /// Contrast-limited adaptive histogram equalisation.
+    Clahe,
 }
 
 impl Default for SiftConfig {
@@ -294,11 +336,29 @@ impl Default for SiftConfig {
             max_reference_features: 1500,
             max_frame_features: 1500,
             cache: true,
+            normalize: NormalizeMethod::Clahe,
+            clahe_tile_px: 64,
+            clahe_clip_limit: 3.0,
+            pre_blur_sigma: 0.0,
         }
     }
 }
 
 impl SiftConfig {
+    /// The features crate's normalisation for these options.
+    pub fn normalization(&self) -> glidepath_features::Normalize {
+        match self.normalize {
+            NormalizeMethod::None => glidepath_features::Normalize::None,
+            NormalizeMethod::Stretch => glidepath_features::Normalize::Stretch,
+            NormalizeMethod::Clahe => {
+                glidepath_features::Normalize::Clahe(glidepath_features::Clahe {
+                    tile_px: self.clahe_tile_px,
+                    clip_limit: self.clahe_clip_limit,
+                })
+            }
+        }
+    }
+
     /// The features crate's options for references (single-threaded unless `threads` > 1).
     pub fn reference_params(&self, threads: usize) -> glidepath_features::SiftParams {
         glidepath_features::SiftParams {
@@ -309,6 +369,8 @@ impl SiftConfig {
             upsample: self.upsample_references,
             max_features: Some(self.max_reference_features),
             threads: threads.max(1),
+            normalize: self.normalization(),
+            pre_blur_sigma: self.pre_blur_sigma,
         }
     }
 
@@ -322,6 +384,8 @@ impl SiftConfig {
             upsample,
             max_features: Some(self.max_frame_features),
             threads: threads.max(1),
+            normalize: self.normalization(),
+            pre_blur_sigma: self.pre_blur_sigma,
         }
     }
 }
@@ -641,6 +705,39 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("track.refine_every"), "{err}");
+    }
+
+    #[test]
+    fn normalisation_options_are_parsed_validated_and_reach_sift() {
+        let c = Config::from_toml_str(
+            "[sift]\nnormalize = \"clahe\"\nclahe_tile_px = 32\nclahe_clip_limit = 2.5\n",
+        )
+        .unwrap();
+        let want = glidepath_features::Normalize::Clahe(glidepath_features::Clahe {
+            tile_px: 32,
+            clip_limit: 2.5,
+        });
+        assert_eq!(c.sift.reference_params(1).normalize, want);
+        assert_eq!(c.sift.frame_params(1, true).normalize, want);
+        let none = Config::from_toml_str("[sift]\nnormalize = \"none\"\n").unwrap();
+        assert_eq!(
+            none.sift.frame_params(1, false).normalize,
+            glidepath_features::Normalize::None
+        );
+        for (bad, key) in [
+            (
+                "normalize = \"histeq\"",
+                "expected one of `none`, `stretch`, `clahe`",
+            ),
+            ("clahe_clip_limit = 0.5", "sift.clahe_clip_limit"),
+            ("clahe_tile_px = 2", "sift.clahe_tile_px"),
+            ("pre_blur_sigma = -1.0", "sift.pre_blur_sigma"),
+        ] {
+            let err = Config::from_toml_str(&format!("[sift]\n{bad}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains(key), "{bad}: {err}");
+        }
     }
 
     #[test]

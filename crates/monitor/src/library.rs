@@ -94,8 +94,9 @@ impl ReferenceLibrary {
                     continue;
                 }
             };
+            // Grey with the frames' weights (BT.601, as OpenCV), not `image`'s Rec. 709.
             let img = match image::load_from_memory(&bytes) {
-                Ok(im) => im.to_luma8(),
+                Ok(im) => glidepath_features::rgb_to_gray(&im.to_rgb8()),
                 Err(err) => {
                     problems.push(format!(
                         "reference {i} ({}): cannot decode: {err}",
@@ -338,6 +339,42 @@ mod tests {
         assert!(reference_params_for(&p, 640, 360).upsample);
         assert!(!reference_params_for(&p, 1280, 720).upsample);
         assert!(!reference_params_for(&p, 300, 900).upsample);
+    }
+
+    #[test]
+    fn cache_key_changes_with_the_normalisation() {
+        let img = GrayImage::new(32, 16);
+        let none = SiftParams::default();
+        let clahe = SiftParams {
+            normalize: glidepath_features::Normalize::Clahe(glidepath_features::Clahe::default()),
+            ..SiftParams::default()
+        };
+        let clahe2 = SiftParams {
+            normalize: glidepath_features::Normalize::Clahe(glidepath_features::Clahe {
+                tile_px: 64,
+                clip_limit: 2.0,
+            }),
+            ..SiftParams::default()
+        };
+        let blur = SiftParams {
+            pre_blur_sigma: 1.0,
+            ..clahe.clone()
+        };
+        let keys: Vec<u64> = [&none, &clahe, &clahe2, &blur]
+            .iter()
+            .map(|p| cache_key(1, &img, p))
+            .collect();
+        for i in 0..keys.len() {
+            for j in i + 1..keys.len() {
+                assert_ne!(keys[i], keys[j], "options {i} and {j} share a cache key");
+            }
+        }
+        // Threads do not change the features, so they share the key.
+        let threaded = SiftParams {
+            threads: 4,
+            ..clahe.clone()
+        };
+        assert_eq!(cache_key(1, &img, &threaded), keys[1]);
     }
 
     #[test]

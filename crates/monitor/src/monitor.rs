@@ -18,7 +18,7 @@ use crate::geometry::{
 use crate::library::{Reference, ReferenceLibrary};
 use crate::plane::{dlt, fit_plane_pose, Ground, PlanePose, PlaneRansac};
 use crate::pose::PoseEstimator;
-use crate::raster::{downscale_rgb, gray_crop, stretch_contrast};
+use crate::raster::{downscale_rgb, gray_crop};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
 
 /// A clipped outline is rejected when every runway corner is at least this far
@@ -989,8 +989,8 @@ impl Monitor {
             x1 - x0
         };
         let factor = longer.div_ceil(limit).max(1);
-        let mut gray = gray_crop(img, x0, y0, x1, y1, factor);
-        stretch_contrast(&mut gray);
+        // SIFT applies `sift.normalize` itself, as it does to the references.
+        let gray = gray_crop(img, x0, y0, x1, y1, factor);
         let sift = if gray.width().max(gray.height()) < self.cfg.sift.upsample_below_px {
             &mut self.sift_up
         } else {

@@ -54,48 +54,6 @@ pub fn gray_crop(img: &RgbImage, x0: u32, y0: u32, x1: u32, y1: u32, factor: u32
     out
 }
 
-/// Stretches grey levels so that the 1st..99th percentile spans 0..255 (haze and
-/// dusk compress a frame's contrast below SIFT's absolute contrast threshold).
-/// A nearly flat image (percentile range under 8 levels) is left alone.
-pub fn stretch_contrast(img: &mut GrayImage) {
-    let n = img.as_raw().len();
-    if n == 0 {
-        return;
-    }
-    let mut hist = [0usize; 256];
-    for &v in img.as_raw() {
-        hist[v as usize] += 1;
-    }
-    let cut = n / 100;
-    let (mut lo, mut acc) = (0usize, 0usize);
-    for (i, &c) in hist.iter().enumerate() {
-        acc += c;
-        if acc > cut {
-            lo = i;
-            break;
-        }
-    }
-    let (mut hi, mut acc) = (255usize, 0usize);
-    for (i, &c) in hist.iter().enumerate().rev() {
-        acc += c;
-        if acc > cut {
-            hi = i;
-            break;
-        }
-    }
-    if hi < lo + 8 {
-        return;
-    }
-    let mut lut = [0u8; 256];
-    for (i, l) in lut.iter_mut().enumerate() {
-        let v = (i as f64 - lo as f64) * 255.0 / (hi - lo) as f64;
-        *l = v.round().clamp(0.0, 255.0) as u8;
-    }
-    for v in img.iter_mut() {
-        *v = lut[*v as usize];
-    }
-}
-
 /// `img` box-averaged by the integer `factor` (≥ 1; 1 copies).
 pub fn downscale_rgb(img: &RgbImage, factor: u32) -> RgbImage {
     let f = factor.max(1);
@@ -214,23 +172,5 @@ mod tests {
                 }
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod stretch_tests {
-    use super::*;
-
-    #[test]
-    fn stretch_spans_the_range_and_leaves_flat_images() {
-        let mut g = GrayImage::from_fn(100, 10, |x, _| image::Luma([100 + (x as u8) / 5]));
-        stretch_contrast(&mut g);
-        let (mn, mx) = g
-            .iter()
-            .fold((255u8, 0u8), |(a, b), &v| (a.min(v), b.max(v)));
-        assert!(mn <= 5 && mx >= 250, "{mn} {mx}");
-        let mut flat = GrayImage::from_pixel(10, 10, image::Luma([77]));
-        stretch_contrast(&mut flat);
-        assert!(flat.iter().all(|&v| v == 77));
     }
 }

@@ -17,6 +17,7 @@ use std::sync::Arc;
 use image::GrayImage;
 use rayon::prelude::*;
 
+use crate::normalize::Normalize;
 use crate::{FeatureError, Features, KeyPoint, Roi};
 use detect::{DetectParams, Extremum};
 pub use params::SiftParams;
@@ -128,7 +129,11 @@ impl Sift {
             }
         };
         let (cw, ch) = ((crop.x1 - crop.x0) as usize, (crop.y1 - crop.y0) as usize);
-        let full = cw == iw as usize && ch == ih as usize;
+        let normalize = self.params.normalize;
+        // The input is used as is only when it is whole and not normalised.
+        let blur = self.params.pre_blur_sigma;
+        let full =
+            cw == iw as usize && ch == ih as usize && normalize == Normalize::None && !(blur > 0.0);
         if !full {
             self.crop.clear();
             self.crop.reserve(cw * ch);
@@ -137,6 +142,10 @@ impl Sift {
                 let s = (y as usize) * iw as usize + crop.x0 as usize;
                 self.crop.extend_from_slice(&raw[s..s + cw]);
             }
+            if blur > 0.0 {
+                crate::normalize::gaussian_blur_raw(&mut self.crop, cw, ch, blur);
+            }
+            normalize.apply_raw(&mut self.crop, cw, ch);
         }
         let threads = self.params.threads.max(1);
         if threads > 1 {

@@ -1,5 +1,7 @@
 //! SIFT options ([`SiftParams`]) and the fixed constants of OpenCV's implementation.
 
+use crate::normalize::Normalize;
+
 /// SIFT options; the defaults are OpenCV's (`cv::SIFT::create()`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SiftParams {
@@ -19,6 +21,14 @@ pub struct SiftParams {
     pub max_features: Option<usize>,
     /// Worker threads for rayon (1 = single-threaded; a local pool is used otherwise).
     pub threads: usize,
+    /// Photometric normalisation of the processed region before the scale space
+    /// ([`Normalize::None`], as OpenCV, by default). With a region of interest only
+    /// the region grown by its margin is normalised, on its own statistics.
+    pub normalize: Normalize,
+    /// σ (pixels) of a Gaussian blur of the processed region before normalisation,
+    /// 0 (off) by default. It suppresses detail thinner than about σ (sensor noise,
+    /// rain streaks) before SIFT's own smoothing.
+    pub pre_blur_sigma: f32,
 }
 
 impl Default for SiftParams {
@@ -31,6 +41,8 @@ impl Default for SiftParams {
             upsample: true,
             max_features: None,
             threads: 1,
+            normalize: Normalize::None,
+            pre_blur_sigma: 0.0,
         }
     }
 }
