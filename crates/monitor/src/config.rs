@@ -222,6 +222,16 @@ impl Config {
         )?;
         check(d.max_roi_px >= 64, "detect.max_roi_px", "must be >= 64")?;
         check(t.max_box_px >= 16, "track.max_box_px", "must be >= 16")?;
+        check(
+            t.planar_min_inliers >= 4,
+            "track.planar_min_inliers",
+            "must be >= 4",
+        )?;
+        check(
+            t.planar_max_px >= 64,
+            "track.planar_max_px",
+            "must be >= 64",
+        )?;
         let c = &self.decision;
         check(
             c.counter_limit >= 1,
@@ -482,8 +492,21 @@ pub enum TrackerChoice {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrackConfig {
-    /// The tracker.
+    /// The box tracker: the paper's CSRT by default. With `planar` on it runs
+    /// only when the plane track cannot start (too few ground corners); `none`
+    /// disables tracking altogether (detect on every frame).
     pub tracker: TrackerChoice,
+    /// Follow the runway's plane between detections (Lucas–Kanade on ground
+    /// corners and a homography), which carries the runway polygon itself,
+    /// perspective and growth included. Off: the paper's box tracking.
+    pub planar: bool,
+    /// The plane track runs on frames box-downscaled so that their longer side
+    /// is at most this many pixels.
+    pub planar_max_px: u32,
+    /// A plane track starts only from a detection with at least this many RANSAC
+    /// inliers (it keeps the detection's polygon exactly, errors included);
+    /// weaker detections start the box tracker.
+    pub planar_min_inliers: usize,
     /// Run SIFT every this many frames while tracking (the paper's refinement).
     pub refine_every: u32,
     /// When a fresh detection and the tracked box overlap less than this IoU, the
@@ -492,15 +515,18 @@ pub struct TrackConfig {
     /// The tracker runs on a frame downscaled so the box is at most this many pixels
     /// on its longer side (speed; 10000 effectively disables it).
     pub max_box_px: u32,
-    /// Drop the track when the last valid detection is older than this, seconds
+    /// Drop a box track when the last valid detection is older than this, seconds
     /// (or two refinement periods at the observed frame rate, if that is longer).
+    /// A plane track is kept while its corners agree (it is anchored to the frame
+    /// its detection established); LAND still needs a fresh detection.
     pub max_age_s: f64,
     /// Refine at once (before `refine_every`) when the tracked box's size differs
     /// from the last detection's by more than this factor (1 disables).
     pub refine_on_scale: f64,
     /// A detection whose box overlaps a live track by less than `min_iou` replaces
-    /// the track only with at least this many inliers; otherwise the track is kept
-    /// (it is still dropped after `max_age_s` without a confirming detection).
+    /// the track only with at least this many inliers (twice as many for a plane
+    /// track); otherwise the track is kept (a box track is still dropped after
+    /// `max_age_s` without a confirming detection).
     pub override_inliers: usize,
 }
 
@@ -508,6 +534,9 @@ impl Default for TrackConfig {
     fn default() -> Self {
         Self {
             tracker: TrackerChoice::Csrt,
+            planar: true,
+            planar_max_px: 640,
+            planar_min_inliers: 16,
             refine_every: 10,
             min_iou: 0.5,
             max_box_px: 96,

@@ -26,6 +26,7 @@ pub mod geometry;
 pub mod library;
 mod monitor;
 mod plane;
+mod plane_track;
 mod pose;
 mod raster;
 

@@ -13,10 +13,11 @@ use crate::config::{Config, DecisionMode, GapAction, StaleAction, TelemetryMode,
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
-    near_edge_px, BBox, Quad, Reject,
+    near_edge_px, visible_bbox, BBox, Quad, Reject,
 };
 use crate::library::{Reference, ReferenceLibrary};
 use crate::plane::{dlt, fit_plane_pose, Ground, PlanePose, PlaneRansac};
+use crate::plane_track::{plane_confidence, PlaneTrack};
 use crate::pose::PoseEstimator;
 use crate::raster::{downscale_rgb, gray_crop};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
@@ -247,6 +248,10 @@ pub struct Monitor {
     engine: DecisionEngine,
     tracker: Option<Box<dyn Tracker>>,
     tracker_scale: u32,
+    /// The plane track (`track.planar`); the box tracker runs only without it.
+    plane_track: Option<PlaneTrack>,
+    /// Reference polygon and whether it is the runway's (for the plane track's polygon).
+    plane_corners: Option<(Quad, bool)>,
     /// Last reported box and polygon (full-resolution pixels).
     last_box: Option<BBox>,
     last_corners: Option<Quad>,
@@ -351,6 +356,8 @@ impl Monitor {
             engine,
             tracker: None,
             tracker_scale: 1,
+            plane_track: None,
+            plane_corners: None,
             last_box: None,
             last_corners: None,
             det_box: None,
@@ -385,6 +392,7 @@ impl Monitor {
 
     fn reset_vision(&mut self) {
         self.tracker = None;
+        self.plane_track = None;
         self.last_box = None;
         self.last_corners = None;
         self.det_box = None;
@@ -633,7 +641,9 @@ impl Monitor {
     ) {
         let (w, h) = (img.width() as f64, img.height() as f64);
         self.frame_pose = None;
-        // Drop a track that no detection has confirmed for too long.
+        // Drop a box track that no detection has confirmed for too long. (A
+        // plane track checks itself on every frame against the frame its
+        // detection established and ends when its corners stop agreeing.)
         let max_age = self.window(self.cfg.track.max_age_s, 2.0);
         if let Some(t) = self.last_detection_t {
             if time_s - t > max_age && self.tracker.is_some() {
@@ -648,9 +658,37 @@ impl Monitor {
         {
             self.keyframe = None;
         }
-        // a. Track.
+        // a. Track: the plane track when there is one, else the box tracker.
         let mut tracked: Option<(BBox, f64)> = None;
-        if let Some(tr) = self.tracker.as_mut() {
+        // The polygon the plane track carries (None inside: partly beneath the camera).
+        let mut plane_poly: Option<Option<Quad>> = None;
+        if let Some(pt) = self.plane_track.as_mut() {
+            let step = pt.follow(img);
+            let placed = step.as_ref().and_then(|s| {
+                let (corners, bbox) = match self.plane_corners {
+                    Some((q, true)) => {
+                        let (_, mapped, all_in_front) = map_polygon(&s.h, &q, s.w_sign)?;
+                        let bbox = visible_bbox(&mapped, w, h)?;
+                        let corners =
+                            all_in_front.then(|| [mapped[0], mapped[1], mapped[2], mapped[3]]);
+                        (corners, bbox)
+                    }
+                    _ => (None, s.bbox),
+                };
+                (bbox_area(&bbox) >= self.cfg.detect.min_area_px)
+                    .then(|| (bbox, plane_confidence(s), corners))
+            });
+            match placed {
+                Some((b, c, q)) => {
+                    tracked = Some((b, c));
+                    plane_poly = Some(q);
+                }
+                None => {
+                    self.plane_track = None;
+                    self.stats.tracker_losses += 1;
+                }
+            }
+        } else if let Some(tr) = self.tracker.as_mut() {
             let s = self.tracker_scale;
             let out = if s > 1 {
                 tr.update(&downscale_rgb(img, s))
@@ -712,8 +750,12 @@ impl Monitor {
             }
         }
         self.frames_since_detect = self.frames_since_detect.saturating_add(1);
+        // A box tracker's template goes stale as the runway grows; the plane
+        // track follows the growth itself.
         let grown = match (tracked, self.det_box) {
-            (Some((tb, _)), Some(db)) => scale_changed(&db, &tb, self.cfg.track.refine_on_scale),
+            (Some((tb, _)), Some(db)) if plane_poly.is_none() => {
+                scale_changed(&db, &tb, self.cfg.track.refine_on_scale)
+            }
             _ => false,
         } || self.pose_scale_change(time_s).is_some_and(|k| {
             let limit = self.cfg.track.refine_on_scale;
@@ -721,7 +763,7 @@ impl Monitor {
         });
         let need_detect = tracked.is_none()
             || self.frames_since_detect >= self.cfg.track.refine_every
-            || self.tracker.is_none()
+            || (self.tracker.is_none() && self.plane_track.is_none())
             || grown;
 
         if need_detect {
@@ -742,9 +784,16 @@ impl Monitor {
             // The prior is the tracked box, or the box reported on the previous
             // frame when the tracker has just lost the runway.
             let prior = tracked.map(|(b, _)| b).or(self.last_box);
+            // A plane track is backed by many more agreeing points than a box
+            // track, so it takes twice the support to overrule.
+            let override_inliers = if plane_poly.is_some() {
+                2 * self.cfg.track.override_inliers
+            } else {
+                self.cfg.track.override_inliers
+            };
             if let (Ok(d), Some(tb)) = (&result, prior) {
                 let agree = iou(&tb, &d.bbox);
-                if agree < self.cfg.track.min_iou && d.inliers < self.cfg.track.override_inliers {
+                if agree < self.cfg.track.min_iou && d.inliers < override_inliers {
                     self.stats.rejected += 1;
                     result = Err(format!(
                         "detection with {} inliers disagrees with the track (IoU {agree:.2}); kept the track",
@@ -760,7 +809,6 @@ impl Monitor {
                     }
                     self.frame_pose = d.pose;
                     if let Some((points, descriptors)) = d.frame_features.take() {
-                        let r = &self.lib.references[d.lib_index];
                         // With the plane model the keyframe's keypoints go on the
                         // ground through its own pose.
                         let ground = match (&self.plane, d.pose) {
@@ -775,10 +823,7 @@ impl Monitor {
                             ),
                             _ => None,
                         };
-                        let (corners, has_corners) = match (&self.plane, d.pose) {
-                            (Some(geo), Some(_)) => (geo.model.corners, true),
-                            _ => (r.corners, r.has_corners),
-                        };
+                        let (corners, has_corners) = self.polygon_space(&d);
                         self.keyframe = Some(Keyframe {
                             points,
                             descriptors,
@@ -824,7 +869,15 @@ impl Monitor {
                         _ => None,
                     };
                     self.det_pose = d.pose.map(|p| (time_s, p));
-                    self.restart_tracker(img, &d.bbox);
+                    // A weak detection that agrees with a live plane track confirms
+                    // it; restarting from the weaker polygon would lose precision.
+                    let confirms_plane = plane_poly.is_some()
+                        && d.inliers < self.cfg.track.planar_min_inliers
+                        && tracked
+                            .is_some_and(|(tb, _)| iou(&tb, &d.bbox) >= self.cfg.track.min_iou);
+                    if !confirms_plane {
+                        self.restart_tracker(img, &d);
+                    }
                     self.frames_since_detect = 0;
                     self.last_detection_t = Some(time_s);
                     self.last_ref = Some(d.lib_index);
@@ -852,12 +905,12 @@ impl Monitor {
                         self.last_ref = None;
                     }
                     if let Some((b, c)) = tracked {
-                        self.report_track(b, c, rec);
+                        self.report_track(b, c, plane_poly, rec);
                     }
                 }
             }
         } else if let Some((b, c)) = tracked {
-            self.report_track(b, c, rec);
+            self.report_track(b, c, plane_poly, rec);
         }
         self.last_box = rec.bbox;
         self.last_corners = rec.corners;
@@ -909,11 +962,25 @@ impl Monitor {
         base.max(((ratio - 1.0) / 2.0).min(4.0))
     }
 
-    fn report_track(&self, b: BBox, conf: f64, rec: &mut FrameRecord) {
+    /// Reports a tracked frame. `plane_poly` is the plane track's polygon
+    /// (`Some(None)`: the plane track placed the runway but its polygon passes
+    /// beneath the camera); without a plane track the last detected polygon is
+    /// moved with the box.
+    fn report_track(
+        &self,
+        b: BBox,
+        conf: f64,
+        plane_poly: Option<Option<Quad>>,
+        rec: &mut FrameRecord,
+    ) {
         rec.detected = true;
         rec.bbox = Some(b);
         rec.source = Source::Track;
         rec.confidence = conf;
+        if let Some(q) = plane_poly {
+            rec.corners = q;
+            return;
+        }
         // Move the last detected polygon with the box (translation and scale).
         if let (Some(db), Some(dc)) = (self.det_box, self.det_corners) {
             let (sx, sy) = (
@@ -929,7 +996,40 @@ impl Monitor {
         }
     }
 
-    fn restart_tracker(&mut self, img: &RgbImage, b: &BBox) {
+    /// The runway polygon in the space `d.h` maps from, and whether it is the
+    /// runway's: the runway rectangle on the ground for the plane model, else
+    /// the library reference's polygon.
+    fn polygon_space(&self, d: &Detection) -> (Quad, bool) {
+        match (&self.plane, d.pose) {
+            (Some(geo), Some(_)) => (geo.model.corners, true),
+            _ => {
+                let r = &self.lib.references[d.lib_index];
+                (r.corners, r.has_corners)
+            }
+        }
+    }
+
+    /// Starts tracking from a detection: the plane track when enabled, the
+    /// detection is well supported and the ground has corners to follow, else
+    /// the box tracker.
+    fn restart_tracker(&mut self, img: &RgbImage, d: &Detection) {
+        let b = &d.bbox;
+        self.plane_track = None;
+        // The plane track carries the detection's polygon exactly, errors
+        // included; a weakly supported detection starts the box tracker, which
+        // re-centres on the runway's appearance, until a strong one arrives.
+        if self.cfg.track.planar
+            && self.cfg.track.tracker != TrackerChoice::None
+            && d.inliers >= self.cfg.track.planar_min_inliers
+        {
+            self.plane_track =
+                PlaneTrack::start(img, b, d.h, d.w_sign, self.cfg.track.planar_max_px);
+            if self.plane_track.is_some() {
+                self.plane_corners = Some(self.polygon_space(d));
+                self.tracker = None;
+                return;
+            }
+        }
         let Some(mut tr) = make_tracker(self.cfg.track.tracker) else {
             self.tracker = None;
             return;
@@ -1532,7 +1632,7 @@ fn expand_about(b: &BBox, focus: [f64; 2], k: f64) -> BBox {
 }
 
 /// `a · b`, scaled to unit Frobenius norm (a positive factor, so the sign of w is kept).
-fn compose(a: &M3, b: &M3) -> M3 {
+pub(crate) fn compose(a: &M3, b: &M3) -> M3 {
     let mut m = [[0.0; 3]; 3];
     for i in 0..3 {
         for j in 0..3 {

@@ -46,7 +46,8 @@ fn camera() -> Camera {
     }
 }
 
-/// Deterministic noise background (a fixed-seed xorshift), smoothed a little.
+/// Deterministic noise background (a fixed-seed xorshift), smoothed a little,
+/// wider than a frame so the scene can slide under a drifting aircraft.
 fn background(seed: u64) -> RgbImage {
     let mut s = seed | 1;
     let mut next = move || {
@@ -55,12 +56,23 @@ fn background(seed: u64) -> RgbImage {
         s ^= s << 17;
         (s >> 56) as u8
     };
-    let raw = GrayImage::from_fn(W / 4, H / 4, |_, _| image::Luma([60 + next() / 3]));
-    let big = image::imageops::resize(&raw, W, H, image::imageops::FilterType::Triangle);
-    RgbImage::from_fn(W, H, |x, y| {
+    let (bw, bh) = (W + 2 * BG_PAD, H);
+    let raw = GrayImage::from_fn(bw / 4, bh / 4, |_, _| image::Luma([60 + next() / 3]));
+    let big = image::imageops::resize(&raw, bw, bh, image::imageops::FilterType::Triangle);
+    RgbImage::from_fn(bw, bh, |x, y| {
         let v = big.get_pixel(x, y)[0];
         Rgb([v, v.saturating_add(10), v / 2 + 30])
     })
+}
+
+/// Extra background on each side of the frame, pixels.
+const BG_PAD: u32 = 200;
+
+/// The frame-sized view of the background shifted right by `dx` pixels (the
+/// ground moves with the runway when the aircraft drifts).
+fn ground(bg: &RgbImage, dx: f64) -> RgbImage {
+    let x0 = (BG_PAD as f64 - dx).round().clamp(0.0, (2 * BG_PAD) as f64) as u32;
+    image::imageops::crop_imm(bg, x0, 0, W, H).to_image()
 }
 
 /// Places `reference` (scaled by `scale`, centred at (cx, cy), with a keystone
@@ -74,7 +86,9 @@ fn compose(
     k: f64,
 ) -> (RgbImage, [f64; 4]) {
     let (rw, rh) = (r.width() as f64, r.height() as f64);
-    let mut out = bg.clone();
+    // The scene around the runway moves with it: a drifting aircraft sees the
+    // whole ground slide, not the runway slide over still ground.
+    let mut out = ground(bg, cx - W as f64 / 2.0);
     let half_h = rh * scale / 2.0;
     let mut bbox = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
     for y in 0..H {
@@ -190,17 +204,23 @@ fn centred_approach_is_detected_tracked_and_lands() {
 }
 
 #[test]
-fn drifting_off_aborts_in_both_modes() {
-    for mode in [DecisionMode::Default, DecisionMode::Paper] {
+fn drifting_off_aborts_in_both_modes_with_either_tracker() {
+    for (mode, planar) in [
+        (DecisionMode::Default, true),
+        (DecisionMode::Paper, true),
+        (DecisionMode::Default, false),
+        (DecisionMode::Paper, false),
+    ] {
         let mut cfg = Config::default();
         cfg.decision.mode = mode;
+        cfg.track.planar = planar;
         // The runway slides right: after ~12 frames the static point is left of the box.
         let recs = fly(cfg, 30, 6.0, |_| None);
         let last = &recs.last().unwrap().0;
         assert_eq!(
             last.decision,
             Decision::Abort,
-            "{mode:?}: counter {}",
+            "{mode:?}, planar {planar}: counter {}",
             last.counter
         );
     }
