@@ -17,6 +17,8 @@
 
 use crate::{FeatureError, Homography, RansacParams};
 
+use crate::rng::SplitMix64;
+
 type M3 = [[f64; 3]; 3];
 
 /// Iterations run even when the adaptive count says fewer would do: a model with many
@@ -26,35 +28,6 @@ const MIN_ITERS: usize = 200;
 
 /// Local optimisations per estimate at most.
 const MAX_LO_RUNS: usize = 25;
-
-/// A small deterministic generator (SplitMix64).
-#[derive(Debug, Clone)]
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        ((u128::from(self.next()) * n as u128) >> 64) as usize
-    }
-
-    /// `k` distinct indices below `n` (k ≤ n).
-    fn sample(&mut self, n: usize, k: usize, out: &mut Vec<usize>) {
-        out.clear();
-        while out.len() < k {
-            let i = self.below(n);
-            if !out.contains(&i) {
-                out.push(i);
-            }
-        }
-    }
-}
 
 fn mul(a: &M3, b: &M3) -> M3 {
     let mut c = [[0.0; 3]; 3];
@@ -465,7 +438,7 @@ fn local_opt(
     dst: &[[f64; 2]],
     t2: f64,
     start: &Best,
-    rng: &mut Rng,
+    rng: &mut SplitMix64,
 ) -> Option<Best> {
     let mut best: Option<Best> = None;
     let mut inl = Vec::new();
@@ -554,7 +527,7 @@ pub fn find_homography(
     }
     let t2 = params.threshold * params.threshold;
     let conf = params.confidence.clamp(0.0, 1.0 - 1e-12);
-    let mut rng = Rng(params.seed ^ 0x005E_ED0F_6C1D_E9A7);
+    let mut rng = SplitMix64(params.seed ^ 0x005E_ED0F_6C1D_E9A7);
     let mut best: Option<Best> = None;
     let mut best_raw = f64::INFINITY;
     let mut lo_runs = 0usize;
@@ -657,7 +630,7 @@ mod tests {
     }
 
     fn grid(n: usize, seed: u64) -> Vec<[f64; 2]> {
-        let mut r = Rng(seed);
+        let mut r = SplitMix64(seed);
         (0..n)
             .map(|_| [r.below(6400) as f64 / 10.0, r.below(4800) as f64 / 10.0])
             .collect()
@@ -667,7 +640,7 @@ mod tests {
     fn recovers_homography_with_outliers_and_noise() {
         let h = h_true();
         let src = grid(300, 1);
-        let mut r = Rng(9);
+        let mut r = SplitMix64(9);
         let mut dst: Vec<[f64; 2]> = src
             .iter()
             .map(|&p| {
@@ -731,9 +704,9 @@ mod tests {
     fn eigvec_of_a_dense_symmetric_matrix() {
         // M = BᵀB for a pseudo-random B: e must be a unit eigenvector whose eigenvalue is
         // not above any Rayleigh quotient (here: of the basis vectors and of a few others).
-        let mut rng = Rng(12345);
+        let mut rng = SplitMix64(12345);
         let b: Vec<[f64; 9]> = (0..14)
-            .map(|_| std::array::from_fn(|_| rng.next() as f64 / u64::MAX as f64 - 0.5))
+            .map(|_| std::array::from_fn(|_| rng.next_u64() as f64 / u64::MAX as f64 - 0.5))
             .collect();
         let mut m = [[0.0; 9]; 9];
         for r in &b {

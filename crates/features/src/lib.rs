@@ -13,6 +13,7 @@ pub mod draw;
 pub mod homography;
 pub mod matching;
 pub mod normalize;
+pub mod rng;
 pub mod sift;
 
 pub use homography::find_homography;

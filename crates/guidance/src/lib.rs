@@ -23,6 +23,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod attitude;
+pub mod dlt;
 mod lens;
 mod pose;
 

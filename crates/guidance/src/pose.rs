@@ -1,5 +1,6 @@
 //! Planar PnP: the camera pose from the 4 runway corners.
 
+use crate::dlt::homography_dlt;
 use crate::lens::Lens;
 use crate::{guidance_from_pose, CameraPose, Guidance, GuidanceConfig, GuidanceError, RunwayModel};
 use glidepath_io::Camera;
@@ -121,63 +122,10 @@ fn check_polygon(c: &[[f64; 2]; 4], min_area: f64) -> Result<(), GuidanceError> 
     Ok(())
 }
 
-/// Hartley normalisation of 2-D points: `T` with `T·p` centred, mean distance √2.
-fn normaliser(p: &[[f64; 2]; 4]) -> Matrix3<f64> {
-    let mx = p.iter().map(|q| q[0]).sum::<f64>() / 4.0;
-    let my = p.iter().map(|q| q[1]).sum::<f64>() / 4.0;
-    let d = p.iter().map(|q| (q[0] - mx).hypot(q[1] - my)).sum::<f64>() / 4.0;
-    let s = if d > 0.0 {
-        std::f64::consts::SQRT_2 / d
-    } else {
-        1.0
-    };
-    Matrix3::new(s, 0.0, -s * mx, 0.0, s, -s * my, 0.0, 0.0, 1.0)
-}
-
-fn apply(t: &Matrix3<f64>, p: [f64; 2]) -> [f64; 2] {
-    let v = t * Vector3::new(p[0], p[1], 1.0);
-    [v[0] / v[2], v[1] / v[2]]
-}
-
 /// DLT homography mapping plane points `src` to `dst` (both 2-D).
 fn homography(src: &[[f64; 2]; 4], dst: &[[f64; 2]; 4]) -> Result<Matrix3<f64>, GuidanceError> {
-    let ts = normaliser(src);
-    let td = normaliser(dst);
-    let mut ata = SMatrix::<f64, 9, 9>::zeros();
-    for i in 0..4 {
-        let [x, y] = apply(&ts, src[i]);
-        let [u, v] = apply(&td, dst[i]);
-        let r1 =
-            SVector::<f64, 9>::from_column_slice(&[-x, -y, -1.0, 0.0, 0.0, 0.0, u * x, u * y, u]);
-        let r2 =
-            SVector::<f64, 9>::from_column_slice(&[0.0, 0.0, 0.0, -x, -y, -1.0, v * x, v * y, v]);
-        ata += r1 * r1.transpose() + r2 * r2.transpose();
-    }
-    let eig = ata.symmetric_eigen();
-    let (imin, _) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .fold(
-            (0, f64::INFINITY),
-            |acc, (i, &v)| {
-                if v < acc.1 {
-                    (i, v)
-                } else {
-                    acc
-                }
-            },
-        );
-    let h = eig.eigenvectors.column(imin);
-    let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
-    let td_inv = td
-        .try_inverse()
-        .ok_or_else(|| GuidanceError::Degenerate("image points coincide".into()))?;
-    let hm = td_inv * hn * ts;
-    if hm.iter().any(|v| !v.is_finite()) || hm.norm() == 0.0 {
-        return Err(GuidanceError::Degenerate("no homography".into()));
-    }
-    Ok(hm / hm.norm())
+    homography_dlt(src, dst)
+        .ok_or_else(|| GuidanceError::Degenerate("no homography through the 4 corners".into()))
 }
 
 /// Nearest rotation to `m` (SVD), `det = +1`.
@@ -523,10 +471,10 @@ mod tests {
     fn homography_maps_points() {
         let src = [[0.0, 0.0], [10.0, 0.0], [10.0, 5.0], [0.0, 5.0]];
         let h0 = Matrix3::new(1.2, 0.1, 3.0, -0.2, 0.9, 1.0, 0.001, 0.002, 1.0);
-        let dst = src.map(|p| apply(&h0, p));
+        let dst = src.map(|p| crate::dlt::transform(&h0, p));
         let h = homography(&src, &dst).unwrap();
         for i in 0..4 {
-            let q = apply(&h, src[i]);
+            let q = crate::dlt::transform(&h, src[i]);
             assert!((q[0] - dst[i][0]).abs() < 1e-9 && (q[1] - dst[i][1]).abs() < 1e-9);
         }
     }

@@ -741,11 +741,15 @@ impl Monitor {
                     let k = (g * self.frame_dt.unwrap_or(0.0)).exp().clamp(1.0, 2.0);
                     let b = expand_about(&lb, self.camera.static_point, k);
                     let clipped = [b[0].max(0.0), b[1].max(0.0), b[2].min(w), b[3].min(h)];
-                    tracked = Some((clipped, 0.0));
-                    rec.note = Some(
-                        "tracker lost a runway overflowing the frame; coasting on the predicted box"
-                            .into(),
-                    );
+                    // A box grown off the frame has nothing left to coast on
+                    // (and clipping it would turn it inside out).
+                    if bbox_area(&clipped) >= self.cfg.detect.min_area_px {
+                        tracked = Some((clipped, 0.0));
+                        rec.note = Some(
+                            "tracker lost a runway overflowing the frame; coasting on the predicted box"
+                                .into(),
+                        );
+                    }
                 }
             }
         }

@@ -17,6 +17,8 @@
 // `!(x > 0.0)` is used on purpose: it is true for NaN, so NaN is rejected.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use glidepath_features::rng::SplitMix64;
+use glidepath_guidance::dlt::{hartley_normaliser, homography_dlt, transform};
 use nalgebra::{Matrix3, Rotation3, SMatrix, SVector, Vector3};
 
 /// A point of the runway plane, metres.
@@ -153,22 +155,6 @@ pub(crate) struct PlaneFit {
     pub count: usize,
 }
 
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        ((u128::from(self.next()) * n as u128) >> 64) as usize
-    }
-}
-
 /// Ratio of the smaller to the larger principal spread of a point set (0 when collinear).
 fn spread_ratio(p: &[[f64; 2]]) -> f64 {
     let n = p.len() as f64;
@@ -212,61 +198,23 @@ fn has_collinear_triple(p: &[[f64; 2]; 4]) -> bool {
     false
 }
 
-/// Hartley normalisation: `T` with `T·p` centred, mean distance √2.
-fn normaliser<'a>(p: impl Iterator<Item = &'a [f64; 2]> + Clone) -> Matrix3<f64> {
-    let n = p.clone().count().max(1) as f64;
-    let mx = p.clone().map(|q| q[0]).sum::<f64>() / n;
-    let my = p.clone().map(|q| q[1]).sum::<f64>() / n;
-    let d = p.map(|q| (q[0] - mx).hypot(q[1] - my)).sum::<f64>() / n;
-    let s = if d > 0.0 {
-        std::f64::consts::SQRT_2 / d
-    } else {
-        1.0
-    };
-    Matrix3::new(s, 0.0, -s * mx, 0.0, s, -s * my, 0.0, 0.0, 1.0)
-}
-
-fn apply(t: &Matrix3<f64>, p: [f64; 2]) -> [f64; 2] {
-    let v = t * Vector3::new(p[0], p[1], 1.0);
-    [v[0] / v[2], v[1] / v[2]]
-}
-
 /// Least-squares (DLT, normalised) homography mapping `src[i]` to `dst[i]` for `idx`.
 pub(crate) fn dlt(src: &[[f64; 2]], dst: &[[f64; 2]], idx: &[usize]) -> Option<Matrix3<f64>> {
-    if idx.len() < 4 {
-        return None;
-    }
-    let ts = normaliser(idx.iter().map(|&i| &src[i]));
-    let td = normaliser(idx.iter().map(|&i| &dst[i]));
-    let mut ata = SMatrix::<f64, 9, 9>::zeros();
-    for &i in idx {
-        let [x, y] = apply(&ts, src[i]);
-        let [u, v] = apply(&td, dst[i]);
-        let r1 =
-            SVector::<f64, 9>::from_column_slice(&[-x, -y, -1.0, 0.0, 0.0, 0.0, u * x, u * y, u]);
-        let r2 =
-            SVector::<f64, 9>::from_column_slice(&[0.0, 0.0, 0.0, -x, -y, -1.0, v * x, v * y, v]);
-        ata += r1 * r1.transpose() + r2 * r2.transpose();
-    }
-    let eig = ata.symmetric_eigen();
-    let imin = eig.eigenvalues.imin();
-    let h = eig.eigenvectors.column(imin);
-    let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
-    let hm = td.try_inverse()? * hn * ts;
-    let norm = hm.norm();
-    (norm > 0.0 && hm.iter().all(|v| v.is_finite())).then(|| hm / norm)
+    let s: Vec<[f64; 2]> = idx.iter().map(|&i| src[i]).collect();
+    let d: Vec<[f64; 2]> = idx.iter().map(|&i| dst[i]).collect();
+    homography_dlt(&s, &d)
 }
 
 /// The homography mapping the 4 points `src` exactly to `dst` (normalised
 /// coordinates, `h33 = 1`, an 8×8 solve): the minimal solver of the RANSAC.
 fn homography4(src: &[[f64; 2]; 4], dst: &[[f64; 2]; 4]) -> Option<Matrix3<f64>> {
-    let ts = normaliser(src.iter());
-    let td = normaliser(dst.iter());
+    let ts = hartley_normaliser(src);
+    let td = hartley_normaliser(dst);
     let mut a = SMatrix::<f64, 8, 8>::zeros();
     let mut b = SVector::<f64, 8>::zeros();
     for i in 0..4 {
-        let [x, y] = apply(&ts, src[i]);
-        let [u, v] = apply(&td, dst[i]);
+        let [x, y] = transform(&ts, src[i]);
+        let [u, v] = transform(&td, dst[i]);
         let r = 2 * i;
         a.row_mut(r)
             .copy_from_slice(&[x, y, 1.0, 0.0, 0.0, 0.0, -u * x, -u * y]);
@@ -460,7 +408,7 @@ pub(crate) fn fit_plane_pose(
         ));
     }
     let t2 = params.threshold * params.threshold;
-    let mut rng = Rng(params.seed);
+    let mut rng = SplitMix64(params.seed);
     let mut best: Option<(f64, usize, PlanePose)> = None;
     let mut needed = params.max_iters.max(1);
     let mut iter = 0;
@@ -573,8 +521,8 @@ mod tests {
 
     /// A deterministic pseudo-random ±1 noise.
     fn noise(i: usize, k: u64) -> f64 {
-        let mut r = Rng(i as u64 * 7919 + k);
-        (r.next() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        let mut r = SplitMix64(i as u64 * 7919 + k);
+        (r.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
     }
 
     const F: f64 = 1200.0;
