@@ -21,11 +21,6 @@ use crate::rng::SplitMix64;
 
 type M3 = [[f64; 3]; 3];
 
-/// Iterations run even when the adaptive count says fewer would do: a model with many
-/// loose inliers can otherwise stop the search before the best basin is found (cheap:
-/// scoring is linear in the correspondences).
-const MIN_ITERS: usize = 200;
-
 /// Local optimisations per estimate at most.
 const MAX_LO_RUNS: usize = 25;
 
@@ -571,10 +566,10 @@ pub fn find_homography(
                 if denom < 0.0 {
                     let need = ((1.0 - conf).ln() / denom).ceil();
                     if need.is_finite() && need >= 0.0 {
-                        max_iters = max_iters.min((need as usize).max(MIN_ITERS));
+                        max_iters = max_iters.min((need as usize).max(params.min_iters));
                     }
                 } else {
-                    max_iters = max_iters.min(it.max(MIN_ITERS));
+                    max_iters = max_iters.min(it.max(params.min_iters));
                 }
                 best = Some(cand);
             }

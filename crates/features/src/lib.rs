@@ -93,6 +93,11 @@ pub struct RansacParams {
     pub confidence: f64,
     /// Seed of the sampler (results are deterministic for a seed).
     pub seed: u64,
+    /// Iterations run even when the adaptive count says fewer would do (200): a
+    /// model with many loose inliers can otherwise stop the search before the
+    /// best basin is found. A caller whose matches are nearly all inliers (a
+    /// tracker's flow) can lower it.
+    pub min_iters: usize,
 }
 
 impl Default for RansacParams {
@@ -102,6 +107,7 @@ impl Default for RansacParams {
             max_iters: 2000,
             confidence: 0.995,
             seed: 0,
+            min_iters: 200,
         }
     }
 }

@@ -1229,6 +1229,7 @@ impl Monitor {
             max_iters: dc.ransac_iters,
             confidence: 0.995,
             seed: 0x6c69_6465,
+            ..Default::default()
         };
         let hm = find_homography(src, dst, &params).map_err(|e| e.to_string())?;
         let inl = hm.inliers.iter().filter(|&&b| b).count();

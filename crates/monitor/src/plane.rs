@@ -630,6 +630,7 @@ mod tests {
                     max_iters: 2000,
                     confidence: 0.995,
                     seed: 0x6c69_6465,
+                    ..Default::default()
                 },
             )
             .unwrap();

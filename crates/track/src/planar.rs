@@ -59,7 +59,7 @@ impl Default for PlanarParams {
             half_window: 5,
             iterations: 10,
             epsilon: 0.05,
-            max_points: 250,
+            max_points: 150,
             min_distance: 7,
             quality: 0.01,
             fb_threshold: 1.0,
@@ -705,11 +705,14 @@ impl PlanarTracker {
         if tracked < prm.min_inliers {
             return Ok(self.lose(cur, tracked, 0));
         }
+        // The flow's corners are nearly all inliers: a few samples find the
+        // model, so the adaptive count is not held up to the matcher's floor.
         let ransac = RansacParams {
             threshold: prm.ransac_threshold,
             max_iters: 500,
             confidence: 0.995,
             seed: 1,
+            min_iters: 20,
         };
         let Ok(hm) = find_homography(&anchors, &dst, &ransac) else {
             return Ok(self.lose(cur, tracked, 0));
