@@ -50,9 +50,9 @@ pub fn free_udp_port() -> u16 {
 /// (`gp-<tag>-<profile>-<pid>-<seed>`) and reused by later calls.
 ///
 /// The links are under test, not the monitor, so these scenarios keep the
-/// procedural ground texture they were written against: with the real UC
-/// Merced tiles the monitor's result on so small and fast an approach is a
-/// monitor question (issue 6), not a link one.
+/// procedural ground texture they were written against, which does not depend
+/// on ../shared/data. (With the real UC Merced tiles the monitor now also ends
+/// the seed-7 nominal approach LAND and the off-track one ABORT; README.)
 pub fn link_scenario(tag: &str, profile: Profile, seed: u64, frames: usize, fps: f64) -> PathBuf {
     let dir = std::env::temp_dir().join(format!(
         "gp-{tag}-{}-{}-{seed}",
