@@ -7,16 +7,16 @@
 //! Needs python3 and ffmpeg with libx264 (.ci/setup.d/video.sh).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::io::{BufRead, Read};
+use std::io::Read;
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output, Stdio};
 use std::sync::Mutex;
 
 use glidepath_io::{read_telemetry, TelemetryRow};
 use glidepath_link::tlog::telemetry_to_tlog;
 use glidepath_sim::Profile;
-use glidepath_testkit::{link_scenario, require, workspace_root};
+use glidepath_testkit::{link_scenario, read_port, require, workspace_root};
 use serde_json::Value;
 
 const FRAMES: usize = 40;
@@ -120,17 +120,6 @@ fn tlog_telemetry_drives_live_through_the_cli() {
             "{l}"
         );
     }
-}
-
-fn read_port(child: &mut Child) -> u16 {
-    let out = child.stdout.as_mut().unwrap();
-    let mut line = String::new();
-    std::io::BufReader::new(out).read_line(&mut line).unwrap();
-    line.trim()
-        .strip_prefix("PORT ")
-        .unwrap_or_else(|| panic!("server said {line:?}"))
-        .parse()
-        .unwrap()
 }
 
 #[test]

@@ -14,7 +14,7 @@ use std::time::Duration;
 use glidepath_link::conn::Clock;
 use glidepath_link::frames::{Frame, LatestSlot, Pace, Take};
 use glidepath_link::stream::{parse_stream, spawn_stream, StreamOptions, StreamStats};
-use glidepath_testkit::{free_udp_port, require, workspace_root};
+use glidepath_testkit::{free_udp_port, read_port, require, workspace_root};
 use image::RgbImage;
 
 const W: u32 = 320;
@@ -240,18 +240,6 @@ fn rtsp_interleaved_from_the_test_server_decodes_every_frame() {
     check_frames(&frames, N);
     assert_eq!(stats.pictures, N as u64);
     assert!(summary.contains("\"access_units\": 30"), "{summary}");
-}
-
-fn read_port(child: &mut Child) -> u16 {
-    use std::io::BufRead;
-    let out = child.stdout.as_mut().unwrap();
-    let mut line = String::new();
-    std::io::BufReader::new(out).read_line(&mut line).unwrap();
-    line.trim()
-        .strip_prefix("PORT ")
-        .unwrap_or_else(|| panic!("server said {line:?}"))
-        .parse()
-        .unwrap()
 }
 
 fn finish(mut child: Child) -> String {

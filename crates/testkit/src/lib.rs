@@ -6,9 +6,10 @@
 //! with a message that says what is missing, which is how a test should fail.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use std::io::BufRead;
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 
 use glidepath_sim::{render_scenario, Profile, SimConfig, Textures};
 
@@ -43,6 +44,21 @@ pub fn free_udp_port() -> u16 {
         .and_then(|s| s.local_addr())
         .expect("a free local UDP port")
         .port()
+}
+
+/// The port a test server child announces on its first stdout line
+/// (`PORT 12345`, as `tests/stream/rtsp_server.py` prints it).
+pub fn read_port(child: &mut Child) -> u16 {
+    let out = child.stdout.as_mut().expect("the server's stdout is piped");
+    let mut line = String::new();
+    std::io::BufReader::new(out)
+        .read_line(&mut line)
+        .expect("read the server's first line");
+    line.trim()
+        .strip_prefix("PORT ")
+        .unwrap_or_else(|| panic!("server said {line:?}"))
+        .parse()
+        .unwrap_or_else(|e| panic!("server said {line:?}: {e}"))
 }
 
 /// The small scenario the link tests fly: 320x240, `frames` frames at `fps`,
