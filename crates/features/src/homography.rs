@@ -6,9 +6,12 @@
 //!   plane), are rejected before solving.
 //! - Models are scored with the truncated quadratic (MSAC) cost of the forward
 //!   reprojection error `‖H·src − dst‖`; inliers are those under the threshold.
+//!   Scoring stops as soon as the cost exceeds what the model would need to be kept.
 //! - Every new best model is locally optimised (LO-RANSAC, after Chum et al. 2003 and
 //!   Lebeda et al. 2012): least-squares DLT refits on its inliers with a shrinking
-//!   threshold, and an inner RANSAC over non-minimal samples of the inliers.
+//!   threshold, and an inner RANSAC over non-minimal samples of the inliers. The
+//!   least-squares DLT takes the smallest eigenvector of its normal matrix (built from
+//!   moments of the points) by inverse iteration, cyclic Jacobi when that fails.
 //! - The iteration count adapts to the inlier ratio for the requested confidence.
 //! - The final model is refit on all its inliers (DLT, then Levenberg–Marquardt on the
 //!   reprojection error) and its inlier mask recomputed.
@@ -269,11 +272,169 @@ fn smallest_eigvec(mut a: [[f64; 9]; 9]) -> [f64; 9] {
     e
 }
 
+/// The DLT's normal matrix `AᵀA` (9 × 9) for the correspondences `idx` in the
+/// normalised coordinates of `ts` (source) and `td` (destination).
+///
+/// Each correspondence contributes the rows `[p, 0, −u·p]` and `[0, p, −v·p]`
+/// with `p = (x, y, 1)`, so `AᵀA` is built from four symmetric 3 × 3 moments:
+/// `Σ ppᵀ` (twice, on the diagonal), `−Σ u·ppᵀ`, `−Σ v·ppᵀ` and `Σ (u² + v²)·ppᵀ`;
+/// 24 sums per point instead of the 90 products of the dense outer products.
+fn normal_matrix(
+    src: &[[f64; 2]],
+    dst: &[[f64; 2]],
+    idx: &[usize],
+    ts: &M3,
+    td: &M3,
+) -> [[f64; 9]; 9] {
+    // Upper triangles of the four moments, in the order xx, xy, x, yy, y, 1.
+    let (mut m0, mut mu, mut mv, mut mq) = ([0.0f64; 6], [0.0f64; 6], [0.0f64; 6], [0.0f64; 6]);
+    for &i in idx {
+        let p = apply(ts, src[i]);
+        let q = apply(td, dst[i]);
+        let t = [p[0] * p[0], p[0] * p[1], p[0], p[1] * p[1], p[1], 1.0];
+        let qq = q[0] * q[0] + q[1] * q[1];
+        for k in 0..6 {
+            m0[k] += t[k];
+            mu[k] += q[0] * t[k];
+            mv[k] += q[1] * t[k];
+            mq[k] += qq * t[k];
+        }
+    }
+    let full = |m: &[f64; 6], sign: f64| -> [[f64; 3]; 3] {
+        [
+            [sign * m[0], sign * m[1], sign * m[2]],
+            [sign * m[1], sign * m[3], sign * m[4]],
+            [sign * m[2], sign * m[4], sign * m[5]],
+        ]
+    };
+    let blocks = [
+        [Some(full(&m0, 1.0)), None, Some(full(&mu, -1.0))],
+        [None, Some(full(&m0, 1.0)), Some(full(&mv, -1.0))],
+        [
+            Some(full(&mu, -1.0)),
+            Some(full(&mv, -1.0)),
+            Some(full(&mq, 1.0)),
+        ],
+    ];
+    let mut ata = [[0.0; 9]; 9];
+    for (bi, row) in blocks.iter().enumerate() {
+        for (bj, b) in row.iter().enumerate() {
+            if let Some(b) = b {
+                for r in 0..3 {
+                    for c in 0..3 {
+                        ata[3 * bi + r][3 * bj + c] = b[r][c];
+                    }
+                }
+            }
+        }
+    }
+    ata
+}
+
+/// Cholesky factor `L` (lower, `a = L·Lᵀ`) of a symmetric 9 × 9 matrix; `None`
+/// unless it is numerically positive definite.
+fn cholesky9(a: &[[f64; 9]; 9]) -> Option<[[f64; 9]; 9]> {
+    let mut l = [[0.0; 9]; 9];
+    for j in 0..9 {
+        let mut d = a[j][j];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if !(d > 0.0) {
+            return None;
+        }
+        let djj = d.sqrt();
+        l[j][j] = djj;
+        for i in j + 1..9 {
+            let mut s = a[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            l[i][j] = s / djj;
+        }
+    }
+    Some(l)
+}
+
+/// Solves `L·Lᵀ·x = b` in place.
+fn cholesky_solve9(l: &[[f64; 9]; 9], b: &mut [f64; 9]) {
+    for i in 0..9 {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i][k] * b[k];
+        }
+        b[i] = s / l[i][i];
+    }
+    for i in (0..9).rev() {
+        let mut s = b[i];
+        for k in i + 1..9 {
+            s -= l[k][i] * b[k];
+        }
+        b[i] = s / l[i][i];
+    }
+}
+
+/// Eigenvector of the smallest eigenvalue of the symmetric positive
+/// semi-definite 9 × 9 matrix `a`, by inverse iteration: one Cholesky
+/// factorisation of `a + σI` (σ a rounding-level shift that keeps it definite),
+/// then `x ← (a + σI)⁻¹x`, each step shrinking the other eigenvectors'
+/// components by `(λ₁ + σ)/(λᵢ + σ)`. A homography fit has one eigenvalue far
+/// below the others, so a few steps reach rounding level. `None` when the
+/// factorisation fails or the iteration has not converged (close eigenvalues:
+/// degenerate or noise-dominated data); the caller then takes the Jacobi
+/// solver.
+fn smallest_eigvec_inverse(a: &[[f64; 9]; 9]) -> Option<[f64; 9]> {
+    let trace: f64 = (0..9).map(|i| a[i][i]).sum();
+    if !(trace > 0.0 && trace.is_finite()) {
+        return None;
+    }
+    let mut shifted = *a;
+    for (i, r) in shifted.iter_mut().enumerate() {
+        r[i] += 1e-13 * trace;
+    }
+    let l = cholesky9(&shifted)?;
+    let mut x = [1.0 / 3.0; 9];
+    let mut prev = x;
+    for it in 0..40 {
+        cholesky_solve9(&l, &mut x);
+        let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(n > 0.0 && n.is_finite()) {
+            return None;
+        }
+        // Keep the sign stable, so successive iterates can be compared.
+        let dotp: f64 = x.iter().zip(&prev).map(|(a, b)| a * b).sum();
+        let s = if dotp < 0.0 { -1.0 / n } else { 1.0 / n };
+        x.iter_mut().for_each(|v| *v *= s);
+        let change = x
+            .iter()
+            .zip(&prev)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        prev = x;
+        if it > 0 && change < 1e-14 {
+            return Some(x);
+        }
+    }
+    None
+}
+
 /// Least-squares normalised DLT on the correspondences `idx` (at least 4).
 fn dlt(src: &[[f64; 2]], dst: &[[f64; 2]], idx: &[usize]) -> Option<M3> {
     if idx.len() < 4 {
         return None;
     }
+    let ts = normaliser(src, idx)?;
+    let td = normaliser(dst, idx)?;
+    let ata = normal_matrix(src, dst, idx, &ts, &td);
+    let e = smallest_eigvec_inverse(&ata).unwrap_or_else(|| smallest_eigvec(ata));
+    let hn = [[e[0], e[1], e[2]], [e[3], e[4], e[5]], [e[6], e[7], e[8]]];
+    normalise_h(mul(&inv_normaliser(&td), &mul(&hn, &ts)))
+}
+
+/// The DLT with the dense normal matrix and the Jacobi eigen-solver (the
+/// reference the fast path is tested against).
+#[cfg(test)]
+fn dlt_jacobi(src: &[[f64; 2]], dst: &[[f64; 2]], idx: &[usize]) -> Option<M3> {
     let ts = normaliser(src, idx)?;
     let td = normaliser(dst, idx)?;
     let mut ata = [[0.0; 9]; 9];
@@ -303,14 +464,9 @@ fn dlt(src: &[[f64; 2]], dst: &[[f64; 2]], idx: &[usize]) -> Option<M3> {
             -q[1],
         ];
         for a in 0..9 {
-            for b in a..9 {
+            for b in 0..9 {
                 ata[a][b] += r1[a] * r1[b] + r2[a] * r2[b];
             }
-        }
-    }
-    for a in 0..9 {
-        for b in 0..a {
-            ata[a][b] = ata[b][a];
         }
     }
     let e = smallest_eigvec(ata);
@@ -394,6 +550,34 @@ fn score(h: &M3, src: &[[f64; 2]], dst: &[[f64; 2]], t2: f64) -> (f64, usize) {
     (cost, n)
 }
 
+/// [`score`], or `None` as soon as the cost exceeds `bound` (the model cannot
+/// be kept then: the cost only grows with every further correspondence).
+fn score_below(
+    h: &M3,
+    src: &[[f64; 2]],
+    dst: &[[f64; 2]],
+    t2: f64,
+    bound: f64,
+) -> Option<(f64, usize)> {
+    let mut cost = 0.0;
+    let mut n = 0;
+    for chunk in src.chunks(16).zip(dst.chunks(16)) {
+        for (s, d) in chunk.0.iter().zip(chunk.1) {
+            let e = err2(h, *s, *d);
+            if e < t2 {
+                cost += e;
+                n += 1;
+            } else {
+                cost += t2;
+            }
+        }
+        if cost > bound {
+            return None;
+        }
+    }
+    Some((cost, n))
+}
+
 fn inliers_of(h: &M3, src: &[[f64; 2]], dst: &[[f64; 2]], t2: f64, out: &mut Vec<usize>) {
     out.clear();
     out.extend((0..src.len()).filter(|&i| err2(h, src[i], dst[i]) < t2));
@@ -439,7 +623,10 @@ fn local_opt(
     let mut inl = Vec::new();
     let mut sample = Vec::new();
     let consider = |h: M3, best: &mut Option<Best>| {
-        let (cost, n) = score(&h, src, dst, t2);
+        let bound = best.as_ref().map_or(start.cost, |b| b.cost.min(start.cost));
+        let Some((cost, n)) = score_below(&h, src, dst, t2, bound) else {
+            return;
+        };
         if best.as_ref().is_none_or(|b| cost < b.cost) && cost < start.cost {
             *best = Some(Best {
                 h,
@@ -540,7 +727,15 @@ pub fn find_homography(
         let Some(h) = minimal(src, dst, &sample) else {
             continue;
         };
-        let (cost, inl) = score(&h, src, dst, t2);
+        // A model is kept only below these costs (see below), so its scoring
+        // stops once it is above both.
+        let bound = match &best {
+            Some(b) => best_raw.max(b.cost * 1.1),
+            None => f64::INFINITY,
+        };
+        let Some((cost, inl)) = score_below(&h, src, dst, t2, bound) else {
+            continue;
+        };
         // Local optimisation runs whenever a minimal model beats the best minimal model so
         // far (not only the best optimised one): a good basin often starts from a raw
         // model that scores worse than an optimised loose one.
@@ -729,6 +924,193 @@ mod tests {
             assert!(lam <= dot(&u, &mv(&u)) + 1e-12);
         }
         assert!((0..9).all(|i| lam <= m[i][i] + 1e-12));
+    }
+
+    /// A random homography with perspective, and `n` noisy correspondences of it.
+    fn random_problem(seed: u64, n: usize, noise: f64) -> (M3, Vec<[f64; 2]>, Vec<[f64; 2]>) {
+        let mut r = SplitMix64(seed);
+        let mut u =
+            |a: f64, b: f64| a + (b - a) * (r.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let h = [
+            [u(0.5, 2.0), u(-0.4, 0.4), u(-200.0, 200.0)],
+            [u(-0.4, 0.4), u(0.5, 2.0), u(-200.0, 200.0)],
+            [u(-1e-3, 1e-3), u(-1e-3, 1e-3), 1.0],
+        ];
+        let mut src = Vec::new();
+        let mut dst = Vec::new();
+        while src.len() < n {
+            let p = [u(0.0, 640.0), u(0.0, 480.0)];
+            if let Some(q) = project(&h, p) {
+                src.push(p);
+                dst.push([q[0] + noise * u(-1.0, 1.0), q[1] + noise * u(-1.0, 1.0)]);
+            }
+        }
+        (h, src, dst)
+    }
+
+    #[test]
+    fn the_structured_normal_matrix_equals_the_dense_one() {
+        let (_, src, dst) = random_problem(5, 60, 1.0);
+        let idx: Vec<usize> = (0..60).collect();
+        let ts = normaliser(&src, &idx).unwrap();
+        let td = normaliser(&dst, &idx).unwrap();
+        let fast = normal_matrix(&src, &dst, &idx, &ts, &td);
+        let mut dense = [[0.0; 9]; 9];
+        for &i in &idx {
+            let p = apply(&ts, src[i]);
+            let q = apply(&td, dst[i]);
+            let r1 = [
+                p[0],
+                p[1],
+                1.0,
+                0.0,
+                0.0,
+                0.0,
+                -q[0] * p[0],
+                -q[0] * p[1],
+                -q[0],
+            ];
+            let r2 = [
+                0.0,
+                0.0,
+                0.0,
+                p[0],
+                p[1],
+                1.0,
+                -q[1] * p[0],
+                -q[1] * p[1],
+                -q[1],
+            ];
+            for a in 0..9 {
+                for b in 0..9 {
+                    dense[a][b] += r1[a] * r1[b] + r2[a] * r2[b];
+                }
+            }
+        }
+        for a in 0..9 {
+            for b in 0..9 {
+                assert!((fast[a][b] - dense[a][b]).abs() < 1e-9 * (1.0 + dense[a][b].abs()));
+            }
+        }
+    }
+
+    /// The fast DLT (structured normal matrix, inverse iteration) gives the
+    /// Jacobi DLT's homography on exact, noisy and outlier-contaminated
+    /// correspondences, from the minimal 4 up to 300 of them.
+    #[test]
+    fn fast_dlt_equals_the_jacobi_dlt() {
+        let mut fast_paths = 0;
+        for seed in 0..200u64 {
+            let n = [4, 5, 8, 20, 80, 300][seed as usize % 6];
+            let noise = [0.0, 0.3, 2.0, 10.0][(seed / 6) as usize % 4];
+            let (_, src, mut dst) = random_problem(1000 + seed, n, noise);
+            if seed % 5 == 0 && n > 8 {
+                // A fifth of the points gross outliers: the LO refits see these.
+                for d in dst.iter_mut().step_by(5) {
+                    *d = [d[1], d[0] + 50.0];
+                }
+            }
+            let idx: Vec<usize> = (0..n).collect();
+            let (Some(a), Some(b)) = (dlt(&src, &dst, &idx), dlt_jacobi(&src, &dst, &idx)) else {
+                panic!("seed {seed}: a DLT failed");
+            };
+            let ts = normaliser(&src, &idx).unwrap();
+            let td = normaliser(&dst, &idx).unwrap();
+            if smallest_eigvec_inverse(&normal_matrix(&src, &dst, &idx, &ts, &td)).is_some() {
+                fast_paths += 1;
+            }
+            for p in [
+                [0.0, 0.0],
+                [640.0, 0.0],
+                [640.0, 480.0],
+                [0.0, 480.0],
+                [320.0, 240.0],
+            ] {
+                let (pa, pb) = (project(&a, p).unwrap(), project(&b, p).unwrap());
+                let e = (pa[0] - pb[0]).hypot(pa[1] - pb[1]);
+                assert!(e < 1e-6, "seed {seed} n {n} noise {noise}: {e} px apart");
+            }
+        }
+        // The inverse iteration, not the fallback, answers nearly every fit.
+        assert!(fast_paths >= 190, "{fast_paths} of 200 on the fast path");
+    }
+
+    /// Inverse iteration answers with the smallest eigenvalue's eigenvector or
+    /// declines (close smallest eigenvalues, indefinite input); never with
+    /// another eigenvector.
+    #[test]
+    fn inverse_iteration_finds_the_smallest_or_declines() {
+        let mut rng = SplitMix64(77);
+        let mut answered = 0;
+        for trial in 0..60 {
+            // M = Qᵀ·diag(λ)·Q with a random orthogonal Q (Gram–Schmidt).
+            let mut q: Vec<[f64; 9]> = Vec::new();
+            while q.len() < 9 {
+                let mut v: [f64; 9] =
+                    std::array::from_fn(|_| rng.next_u64() as f64 / u64::MAX as f64 - 0.5);
+                for b in &q {
+                    let d: f64 = (0..9).map(|i| v[i] * b[i]).sum();
+                    for i in 0..9 {
+                        v[i] -= d * b[i];
+                    }
+                }
+                let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if n > 1e-3 {
+                    q.push(v.map(|x| x / n));
+                }
+            }
+            let gap = [1e-9, 1e-3, 0.5, 0.999999][trial % 4];
+            let mut lam: [f64; 9] = std::array::from_fn(|i| 1.0 + i as f64);
+            lam[0] = gap;
+            lam[1] = if trial % 8 < 4 { 1.0 } else { gap * 1.000001 };
+            let mut m = [[0.0; 9]; 9];
+            for k in 0..9 {
+                for i in 0..9 {
+                    for j in 0..9 {
+                        m[i][j] += lam[k] * q[k][i] * q[k][j];
+                    }
+                }
+            }
+            let separated = lam[0] <= 1e-3 * lam[1];
+            let got = smallest_eigvec_inverse(&m);
+            assert!(
+                got.is_some() || !separated,
+                "trial {trial}: a clear gap, no answer"
+            );
+            if let Some(e) = got {
+                answered += 1;
+                // Within the smallest eigenvalue's eigenspace (or its cluster).
+                let rq: f64 = (0..9)
+                    .map(|i| (0..9).map(|j| e[i] * m[i][j] * e[j]).sum::<f64>())
+                    .sum();
+                assert!(rq <= lam[1] + 1e-9, "trial {trial}: Rayleigh quotient {rq}");
+                if lam[1] > 2.0 * lam[0] + 1e-6 {
+                    let along: f64 = (0..9).map(|i| e[i] * q[0][i]).sum();
+                    assert!(along.abs() > 1.0 - 1e-9, "trial {trial}: {along}");
+                }
+            }
+        }
+        assert!(answered >= 16, "{answered}");
+        let mut neg = [[0.0; 9]; 9];
+        for (i, r) in neg.iter_mut().enumerate() {
+            r[i] = if i == 4 { -1.0 } else { 1.0 };
+        }
+        assert!(smallest_eigvec_inverse(&neg).is_none());
+        assert!(smallest_eigvec_inverse(&[[0.0; 9]; 9]).is_none());
+    }
+
+    #[test]
+    fn bounded_scoring_equals_scoring_or_gives_up_above_the_bound() {
+        let (h, src, dst) = random_problem(3, 100, 5.0);
+        let t2 = 9.0;
+        let (cost, n) = score(&h, &src, &dst, t2);
+        assert!(n > 10 && n < 100, "{n}");
+        assert_eq!(score_below(&h, &src, &dst, t2, cost), Some((cost, n)));
+        assert_eq!(
+            score_below(&h, &src, &dst, t2, f64::INFINITY),
+            Some((cost, n))
+        );
+        assert_eq!(score_below(&h, &src, &dst, t2, 0.99 * cost), None);
     }
 
     #[test]
