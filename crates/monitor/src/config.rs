@@ -449,6 +449,12 @@ pub struct DetectConfig {
     /// the runway's corners through it. References without corners and scenarios
     /// without runway.json use the free homography either way.
     pub plane_pose: bool,
+    /// When SIFT finds no runway: look for the runway's lights (a green
+    /// threshold bar and two rows of edge lights, see docs/monitor.md) and fit
+    /// the camera pose to them. Needs runway.json and `plane_pose`; it stays
+    /// silent unless the lights are several times brighter than the scene
+    /// (dusk, night).
+    pub lights: bool,
 }
 
 impl Default for DetectConfig {
@@ -470,6 +476,7 @@ impl Default for DetectConfig {
             max_scale_ratio: 16.0,
             keyframe_max_chain: 20,
             plane_pose: true,
+            lights: true,
         }
     }
 }

@@ -24,6 +24,7 @@ pub mod config;
 pub mod decision;
 pub mod geometry;
 pub mod library;
+mod lights;
 mod monitor;
 mod plane;
 mod plane_track;

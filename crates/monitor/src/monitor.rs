@@ -16,6 +16,7 @@ use crate::geometry::{
     near_edge_px, visible_bbox, BBox, Quad, Reject,
 };
 use crate::library::{Reference, ReferenceLibrary};
+use crate::lights::detect_lights;
 use crate::plane::{dlt, fit_plane_pose, Ground, PlanePose, PlaneRansac};
 use crate::plane_track::{plane_confidence, PlaneTrack};
 use crate::pose::PoseEstimator;
@@ -79,6 +80,8 @@ struct Detection {
     pose: Option<PlanePose>,
     /// The frame's keypoints (full-resolution pixels) and descriptors, to become the keyframe.
     frame_features: Option<FrameFeatures>,
+    /// Found from the runway's lights (see [`crate::lights`]), not from a reference.
+    lights: bool,
 }
 
 /// A frame's keypoints (full-resolution pixels) and descriptors.
@@ -876,7 +879,7 @@ impl Monitor {
                     // A weak detection that agrees with a live plane track confirms
                     // it; restarting from the weaker polygon would lose precision.
                     let confirms_plane = plane_poly.is_some()
-                        && d.inliers < self.cfg.track.planar_min_inliers
+                        && (d.inliers < self.cfg.track.planar_min_inliers || d.lights)
                         && tracked
                             .is_some_and(|(tb, _)| iou(&tb, &d.bbox) >= self.cfg.track.min_iou);
                     if !confirms_plane {
@@ -884,7 +887,11 @@ impl Monitor {
                     }
                     self.frames_since_detect = 0;
                     self.last_detection_t = Some(time_s);
-                    self.last_ref = Some(d.lib_index);
+                    if !d.lights {
+                        self.last_ref = Some(d.lib_index);
+                    } else if rec.note.is_none() {
+                        rec.note = Some("runway found from its lights".into());
+                    }
                     self.det_box = Some(d.bbox);
                     self.det_corners = d.corners;
                     rec.detected = true;
@@ -1063,6 +1070,54 @@ impl Monitor {
     /// SIFT on the frame (or the region), match every candidate reference, the
     /// reference with the most good matches wins, RANSAC homography, sanity checks.
     fn detect(
+        &mut self,
+        img: &RgbImage,
+        roi: Option<BBox>,
+        sample: Option<&TelemetrySample>,
+    ) -> Result<Detection, String> {
+        match self.detect_sift(img, roi, sample) {
+            Ok(d) => Ok(d),
+            Err(why) if self.cfg.detect.lights => self
+                .detect_lights(img, roi, sample)
+                .map_err(|e| format!("{why}; lights: {e}")),
+            Err(why) => Err(why),
+        }
+    }
+
+    /// The runway from its lights (see [`crate::lights`]) when SIFT found none:
+    /// the camera pose over the plane, with the same checks as a SIFT pose.
+    fn detect_lights(
+        &self,
+        img: &RgbImage,
+        roi: Option<BBox>,
+        sample: Option<&TelemetrySample>,
+    ) -> Result<Detection, String> {
+        let geo = self
+            .plane
+            .as_ref()
+            .ok_or("needs runway.json and detect.plane_pose")?;
+        let found = detect_lights(img, roi, &geo.lens, &geo.model)?;
+        let (w, h) = img.dimensions();
+        let fit = self.fit_from_pose(geo, found.pose, found.support, w, h, sample)?;
+        Ok(Detection {
+            corners: fit.corners,
+            bbox: fit.bbox,
+            lib_index: self.last_ref.unwrap_or(0),
+            reference: None,
+            inliers: fit.inliers,
+            matches: fit.inliers,
+            chain: 0,
+            h: fit.h,
+            w_sign: fit.w_sign,
+            pose: fit.pose,
+            frame_features: None,
+            lights: true,
+        })
+    }
+
+    /// SIFT on the frame (or the region), matched against the references (and
+    /// the keyframe).
+    fn detect_sift(
         &mut self,
         img: &RgbImage,
         roi: Option<BBox>,
@@ -1399,6 +1454,7 @@ impl Monitor {
             w_sign: fit.w_sign,
             pose: fit.pose,
             frame_features: None,
+            lights: false,
         })
     }
 
@@ -1434,7 +1490,22 @@ impl Monitor {
         if (inl as f64) < dc.min_inlier_ratio * total as f64 {
             return Err(format!("{inl} of {total} matches are inliers"));
         }
-        let pose = fit.pose;
+        self.fit_from_pose(geo, fit.pose, inl, w, h, sample)
+    }
+
+    /// The runway rectangle of runway.json projected through a camera pose over
+    /// the plane, clipped where the frame cannot see, with every sanity check.
+    fn fit_from_pose(
+        &self,
+        geo: &PlaneGeometry,
+        pose: PlanePose,
+        inl: usize,
+        w: u32,
+        h: u32,
+        sample: Option<&TelemetrySample>,
+    ) -> Result<Fit, String> {
+        let dc = &self.cfg.detect;
+        let lens = &geo.lens;
         let corners = geo.model.corners;
         let depth = |g: Ground| pose.camera_point(g)[2];
         if !(depth(corners[1]) > 0.0 && depth(corners[2]) > 0.0) {
