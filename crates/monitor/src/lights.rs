@@ -11,20 +11,26 @@
 //!    scene as a whole. The second condition switches the detector off in
 //!    daylight, where nothing is several times brighter than the median.
 //! 2. *The threshold bar*: the line through the most green light pixels (within
-//!    45° of the image horizontal), cut to its largest evenly filled run; its
-//!    ends, less half a light's size, are the runway's near corners.
-//! 3. *The edges*: from each end of the bar, the direction through the most
-//!    white light pixels beyond the bar (on the horizon's side), refitted to
-//!    those pixels. The two edges meet at the runway's vanishing point.
-//! 4. *The pose*: the near corners' rays, the vanishing direction of the runway
-//!    axis and the runway's width fix the camera pose over the plane in closed
+//!    45° of the image horizontal), cut to its largest evenly filled run.
+//! 3. *The edges*: a Hough vote over where a line through the white light
+//!    pixels beyond the bar (on the horizon's side) crosses the bar's line, and
+//!    how it leans. The strongest line and the strongest other one that
+//!    converges with it, refitted to their pixels, are the two rows of edge
+//!    lights; they meet at the runway's vanishing point, and they cross the
+//!    bar's line at the rows' near ends. (Crossings, not the green run's ends:
+//!    at long range compression artefacts wash the colour out of part of a
+//!    bar a pixel thick.)
+//! 4. *The pose*: the rows' near ends, the vanishing direction of the runway
+//!    axis and the rows' separation (the runway's width plus the lights'
+//!    offset outside the edges) fix the camera pose over the plane in closed
 //!    form; the runway's far corners follow from its length.
 //!
 //! The pattern is checked before it is accepted: enough pixels on the bar and
 //! on each edge, edges that converge beyond the bar, a camera above the ground,
 //! and edge lights that reach a good part of the way to the projected far end.
 //! Approach lights (before the threshold, on the near side of the bar) and
-//! taxiway lights (not at the bar's ends) do not enter the fit.
+//! taxiway lights (which do not cross the bar's line beside the bar) do not
+//! enter the fit.
 
 // `!(x > 0.0)` is used on purpose: it is true for NaN, so NaN is rejected.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -57,8 +63,13 @@ const MIN_EDGE_PIXELS: usize = 6;
 const MIN_BAR_PX: f64 = 4.0;
 /// Line hypotheses drawn for the bar.
 const BAR_HYPOTHESES: usize = 300;
-/// Angle bins of the edge search, per degree.
-const BINS_PER_DEG: f64 = 4.0;
+/// The edge search: lines leaning at most this far from the bar's normal
+/// (degrees), in bins of this many per degree.
+const MAX_LEAN_DEG: f64 = 80.0;
+const THETA_BINS_PER_DEG: f64 = 2.0;
+/// Edge lights stand up to 3 m outside the runway's edges (ICAO Annex 14,
+/// 5.3.9.4); the rows are taken at the middle of that range.
+const EDGE_LIGHT_OFFSET_M: f64 = 1.5;
 /// The edge lights found must reach this fraction of the projected far end.
 const MIN_EDGE_REACH: f64 = 0.35;
 
@@ -91,19 +102,14 @@ pub(crate) fn detect_lights(
         n = [-n[0], -n[1]];
     }
     let tol = (0.04 * bar.length()).max(2.0);
-    let ends = [bar.a, bar.b];
-    let mut edges = Vec::with_capacity(2);
-    for &p in &ends {
-        edges.push(find_edge(&lights, p, n, tol)?);
-    }
+    let edges = find_edges(&lights, &bar, n, tol)?;
     let vp = intersect(&edges[0], &edges[1]).ok_or("the edges are parallel")?;
-    for (e, &p) in edges.iter().zip(&ends) {
-        if !(sub(vp, p)[0] * n[0] + sub(vp, p)[1] * n[1] > 0.0) {
+    for e in &edges {
+        if !(dot(sub(vp, e.start), n) > 0.0) {
             return Err("the edges do not converge beyond the bar".into());
         }
-        let _ = e;
     }
-    let pose = pose_from(lens, model, bar.a, bar.b, vp)?;
+    let pose = pose_from(lens, model, edges[0].start, edges[1].start, vp)?;
     // The edge lights must reach a good part of the way to the far end.
     let far = [model.corners[1], model.corners[2]];
     for e in &edges {
@@ -334,10 +340,10 @@ fn find_bar(green: &[Px]) -> Result<Bar, String> {
     })
 }
 
-/// A runway edge: a line through its lights.
+/// A runway edge: a line through one row of edge lights.
 #[derive(Debug, Clone, Copy)]
 struct Edge {
-    /// The bar's end it starts from.
+    /// Where it crosses the bar's line (the near corner of the light row).
     start: Px,
     /// A point on the fitted line and its unit direction (away from the bar).
     point: Px,
@@ -347,61 +353,129 @@ struct Edge {
     pixels: usize,
 }
 
-/// From the bar's end `p`, the direction (beyond the bar, `n` pointing there)
-/// through the most light pixels, refitted to them.
-fn find_edge(lights: &[Px], p: Px, n: Px, tol: f64) -> Result<Edge, String> {
-    let bins = (360.0 * BINS_PER_DEG) as usize;
-    let mut votes = vec![0u32; bins];
+/// The two runway edges: a Hough vote over where a line through the light
+/// pixels beyond the bar crosses the bar's line (`s`, pixels from `bar.a`) and
+/// how it leans from the bar's normal `n` (`θ`). The strongest line, and the
+/// strongest one at least 40% of the bar away that converges with it beyond the
+/// bar, are refitted to their pixels. Left (smaller `s`) first.
+fn find_edges(lights: &[Px], bar: &Bar, n: Px, tol: f64) -> Result<[Edge; 2], String> {
+    let (c0, u) = (bar.a, bar.dir);
+    let len = bar.length();
+    let (s_lo, s_hi) = (-1.5 * len - 4.0, 2.5 * len + 4.0);
+    let s_bins = (s_hi - s_lo).ceil() as usize + 1;
+    let t_bins = (2.0 * MAX_LEAN_DEG * THETA_BINS_PER_DEG) as usize + 1;
+    let theta = |k: usize| (k as f64 / THETA_BINS_PER_DEG - MAX_LEAN_DEG).to_radians();
+    let tans: Vec<f64> = (0..t_bins).map(|k| theta(k).tan()).collect();
     let beyond: Vec<(Px, f64, f64)> = lights
         .iter()
         .filter_map(|&q| {
-            let d = sub(q, p);
-            let r = norm(d);
-            (dot(d, n) > tol && r >= 3.0).then(|| (q, d[1].atan2(d[0]).to_degrees(), r))
+            let d = sub(q, c0);
+            let b = dot(d, n);
+            (b > tol).then_some((q, dot(d, u), b))
         })
         .collect();
-    for &(_, a, r) in &beyond {
-        let half = (tol / r).atan().to_degrees() * BINS_PER_DEG;
-        let centre = (a + 180.0) * BINS_PER_DEG;
-        let (lo, hi) = (
-            (centre - half).floor() as i64,
-            (centre + half).ceil() as i64,
-        );
-        for b in lo..=hi.min(lo + 40) {
-            votes[b.rem_euclid(bins as i64) as usize] += 1;
+    if beyond.len() < 2 * MIN_EDGE_PIXELS {
+        return Err(format!("{} light pixels beyond the bar", beyond.len()));
+    }
+    let mut acc = vec![0u32; s_bins * t_bins];
+    for &(_, along, b) in &beyond {
+        for (k, &tn) in tans.iter().enumerate() {
+            let s = along - b * tn;
+            if s >= s_lo && s < s_hi {
+                acc[k * s_bins + (s - s_lo) as usize] += 1;
+            }
         }
     }
-    let (best, _) = votes
-        .iter()
-        .enumerate()
-        .max_by_key(|&(i, &v)| (v, std::cmp::Reverse(i)))
-        .ok_or("no light beyond the bar")?;
-    let a = ((best as f64 + 0.5) / BINS_PER_DEG - 180.0).to_radians();
-    let u0 = [a.cos(), a.sin()];
-    let inliers: Vec<Px> = beyond
-        .iter()
-        .filter(|&&(q, _, _)| dot(sub(q, p), u0) > 0.0 && cross(u0, sub(q, p)).abs() <= tol)
-        .map(|&(q, _, _)| q)
-        .collect();
-    if inliers.len() < MIN_EDGE_PIXELS {
-        return Err(format!(
-            "{} light pixels along a runway edge beyond the bar",
-            inliers.len()
-        ));
+    // 3×3 neighbourhood sums, so a line's votes split over bins still count.
+    let score = |k: usize, j: usize| -> u32 {
+        let mut v = 0;
+        for kk in k.saturating_sub(1)..=(k + 1).min(t_bins - 1) {
+            for jj in j.saturating_sub(1)..=(j + 1).min(s_bins - 1) {
+                v += acc[kk * s_bins + jj];
+            }
+        }
+        v
+    };
+    let mut peaks: Vec<(u32, usize, usize)> = Vec::new();
+    for k in 0..t_bins {
+        for j in 0..s_bins {
+            if acc[k * s_bins + j] > 0 {
+                peaks.push((score(k, j), k, j));
+            }
+        }
     }
-    let (c, u) = fit_line(&inliers).ok_or("degenerate runway edge")?;
-    let u = if dot(u, u0) < 0.0 { [-u[0], -u[1]] } else { u };
-    let reach = inliers
+    peaks.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let s_of = |j: usize| s_lo + j as f64 + 0.5;
+    let &(_, k1, j1) = peaks.first().ok_or("no line through the edge lights")?;
+    let (s1, t1) = (s_of(j1), tans[k1]);
+    let second = peaks.iter().find(|&&(_, k, j)| {
+        let (s2, t2) = (s_of(j), tans[k]);
+        // Converging beyond the bar: the left line leans more to the right.
+        (s2 - s1).abs() >= 0.4 * len && if s2 > s1 { t1 > t2 } else { t2 > t1 }
+    });
+    let &(_, k2, j2) = second.ok_or("no second runway edge converging with the first")?;
+    let mut lines = [(s1, k1), (s_of(j2), k2)];
+    lines.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Each hypothesis as a line (point, unit direction away from the bar).
+    let mut fitted: Vec<(Px, Px)> = lines
         .iter()
-        .map(|&q| dot(sub(q, p), u))
-        .fold(0.0, f64::max);
-    Ok(Edge {
-        start: p,
-        point: c,
-        dir: u,
-        reach,
-        pixels: inliers.len(),
-    })
+        .map(|&(s, k)| {
+            let th = theta(k);
+            (
+                add(c0, scale(u, s)),
+                add(scale(n, th.cos()), scale(u, th.sin())),
+            )
+        })
+        .collect();
+    // Refit each line to its pixels, twice, the second time with half the
+    // tolerance. A pixel within reach of both lines (where the rows converge
+    // towards the vanishing point) belongs to neither.
+    let mut members: [Vec<Px>; 2] = [Vec::new(), Vec::new()];
+    for tol_k in [tol, 0.5 * tol.max(3.0)] {
+        let dist = |l: &(Px, Px), q: Px| cross(l.1, sub(q, l.0)).abs();
+        members = [Vec::new(), Vec::new()];
+        for &(q, _, _) in &beyond {
+            let (d0, d1) = (dist(&fitted[0], q), dist(&fitted[1], q));
+            if d0 <= tol_k && d1 > tol_k {
+                members[0].push(q);
+            } else if d1 <= tol_k && d0 > tol_k {
+                members[1].push(q);
+            }
+        }
+        for (i, m) in members.iter().enumerate() {
+            if m.len() < MIN_EDGE_PIXELS {
+                return Err(format!("{} light pixels along a runway edge", m.len()));
+            }
+            let (c, dir) = fit_line(m).ok_or("degenerate runway edge")?;
+            let dir = if dot(dir, fitted[i].1) < 0.0 {
+                [-dir[0], -dir[1]]
+            } else {
+                dir
+            };
+            fitted[i] = (c, dir);
+        }
+    }
+    let mut out = Vec::with_capacity(2);
+    for (&(c, dir), m) in fitted.iter().zip(&members) {
+        // Where the refitted edge crosses the bar's line.
+        let den = dot(dir, n);
+        if !(den.abs() > 1e-6) {
+            return Err("a runway edge runs along the bar".into());
+        }
+        let start = sub(c, scale(dir, dot(sub(c, c0), n) / den));
+        let reach = m
+            .iter()
+            .map(|&q| dot(sub(q, start), dir))
+            .fold(0.0, f64::max);
+        out.push(Edge {
+            start,
+            point: c,
+            dir,
+            reach,
+            pixels: m.len(),
+        });
+    }
+    Ok([out[0], out[1]])
 }
 
 /// The total-least-squares line through points: centroid and unit direction.
@@ -438,10 +512,11 @@ fn intersect(a: &Edge, b: &Edge) -> Option<Px> {
     (p[0].is_finite() && p[1].is_finite()).then_some(p)
 }
 
-/// The camera pose from the near corners (bar ends, pixels, `a` on the image
-/// left) and the runway axis's vanishing point (pixels), with the runway's
-/// width: the corners' rays meet the plane where their separation is the
-/// width and perpendicular to the axis.
+/// The camera pose from the edge-light rows' near ends (where they cross the
+/// bar, pixels, `a` on the image left) and the runway axis's vanishing point
+/// (pixels), with the rows' separation (the runway's width plus the lights'
+/// offset on both sides): the two rays meet the plane where their separation
+/// is that and perpendicular to the axis.
 fn pose_from(lens: &Lens, model: &RunwayModel, a: Px, b: Px, vp: Px) -> Result<PlanePose, String> {
     let ray = |p: Px| -> Result<Vector3<f64>, String> {
         let (x, y) = lens
@@ -458,7 +533,7 @@ fn pose_from(lens: &Lens, model: &RunwayModel, a: Px, b: Px, vp: Px) -> Result<P
     // Depth ratio that makes the corners' separation perpendicular to the axis.
     let k = da / db;
     let sep = rb * k - ra;
-    let ta = model.width_m / sep.norm();
+    let ta = (model.width_m + 2.0 * EDGE_LIGHT_OFFSET_M) / sep.norm();
     if !(ta.is_finite() && ta > 0.0) {
         return Err("degenerate lights geometry".into());
     }
@@ -468,8 +543,9 @@ fn pose_from(lens: &Lens, model: &RunwayModel, a: Px, b: Px, vp: Px) -> Result<P
         let e = (left - right).normalize();
         let z = d.cross(&e);
         let rot = Matrix3::from_columns(&[d, e, z]);
-        let corner = model.corners[0]; // near-left
-        let t = left - rot * Vector3::new(corner[0], corner[1], 0.0);
+        // The left row's near light: the near-left corner, moved out by the offset.
+        let corner = model.corners[0];
+        let t = left - rot * Vector3::new(corner[0], corner[1] + EDGE_LIGHT_OFFSET_M, 0.0);
         let pose = PlanePose { rot, t };
         if pose.centre()[2] > 0.0 {
             return Ok(pose);
@@ -495,4 +571,185 @@ fn cross(a: Px, b: Px) -> f64 {
 }
 fn norm(a: Px) -> f64 {
     a[0].hypot(a[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plane::tests::camera;
+    use image::Rgb;
+
+    const W: u32 = 640;
+    const H: u32 = 360;
+
+    fn lens() -> Lens {
+        Lens {
+            fx: 600.0,
+            fy: 600.0,
+            cx: 320.0,
+            cy: 180.0,
+            dist: [0.0; 5],
+        }
+    }
+
+    fn model() -> RunwayModel {
+        RunwayModel::new(45.0, 2200.0, 300.0).unwrap()
+    }
+
+    /// A frame of brightness `ground` (with a fixed ±5 texture) showing, from
+    /// `pose`, the lights of `model()`: edge lights every 60 m, 1.5 m outside the
+    /// edges, green threshold lights every 3 m and approach lights on the centre
+    /// line before the threshold, each a 3×3 spot (unless `no_bar`).
+    fn frame(pose: &PlanePose, ground: u8, no_bar: bool) -> RgbImage {
+        let (l, m) = (lens(), model());
+        let mut img = RgbImage::from_fn(W, H, |x, y| {
+            let v = ground
+                .saturating_add(((x * 7 + y * 13) % 11) as u8)
+                .saturating_sub(5);
+            Rgb([v, v, v.saturating_sub(4)])
+        });
+        let mut put = |g: [f64; 2], c: [u8; 3]| {
+            let Some(q) = pose.project(g) else { return };
+            let p = l.normalised_to_pixel(q[0], q[1]);
+            let (x, y) = (p[0].round() as i64, p[1].round() as i64);
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let (u, v) = (x + dx, y + dy);
+                    if u >= 0 && v >= 0 && u < W as i64 && v < H as i64 {
+                        img.put_pixel(u as u32, v as u32, Rgb(c));
+                    }
+                }
+            }
+        };
+        let (hw, xn, xf) = (m.width_m / 2.0, m.corners[0][0], m.corners[1][0]);
+        let mut x = xn;
+        while x <= xf {
+            for s in [-1.0, 1.0] {
+                put([x, s * (hw + EDGE_LIGHT_OFFSET_M)], [255, 245, 220]);
+            }
+            x += 60.0;
+        }
+        if !no_bar {
+            let mut y = -hw;
+            while y <= hw + 1e-9 {
+                put([xn, y], [80, 255, 120]);
+                y += 3.0;
+            }
+        }
+        for k in 1..=20 {
+            put([xn - 30.0 * k as f64, 0.0], [255, 250, 240]);
+        }
+        img
+    }
+
+    /// The largest pixel distance between the runway corners seen from two poses.
+    fn corner_error(a: &PlanePose, b: &PlanePose) -> f64 {
+        let l = lens();
+        model()
+            .corners
+            .iter()
+            .map(|&g| {
+                let (p, q) = (a.project(g).unwrap(), b.project(g).unwrap());
+                let (p, q) = (
+                    l.normalised_to_pixel(p[0], p[1]),
+                    l.normalised_to_pixel(q[0], q[1]),
+                );
+                (p[0] - q[0]).hypot(p[1] - q[1])
+            })
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn the_pose_from_the_lights_puts_the_corners_where_they_are() {
+        // (distance to the landing point, height, lateral offset, pitch, roll)
+        for (dist, height, lateral, pitch, roll) in [
+            (1300.0, 68.0, 0.0, 5.0, 0.0),
+            (1000.0, 52.0, 12.0, 4.0, 3.0),
+            (700.0, 37.0, -8.0, 6.0, -5.0),
+            (500.0, 26.0, 60.0, 5.0, 2.0),
+        ] {
+            let truth = camera(dist, height, lateral, pitch, roll);
+            let img = frame(&truth, 35, false);
+            let fit = detect_lights(&img, None, &lens(), &model())
+                .unwrap_or_else(|e| panic!("at {dist} m: {e}"));
+            let err = corner_error(&fit.pose, &truth);
+            assert!(err < 2.0, "at {dist} m the corners are {err:.2} px off");
+            let c = fit.pose.centre();
+            assert!(
+                (c[2] - height).abs() < 0.1 * height,
+                "height {:.1} for {height}",
+                c[2]
+            );
+            assert!(fit.support > 2 * MIN_EDGE_PIXELS + MIN_BAR_PIXELS);
+        }
+    }
+
+    #[test]
+    fn a_region_of_interest_around_the_runway_finds_it_too() {
+        let truth = camera(900.0, 47.0, 5.0, 5.0, 1.0);
+        let img = frame(&truth, 35, false);
+        let l = lens();
+        let px: Vec<[f64; 2]> = model()
+            .corners
+            .iter()
+            .map(|&g| {
+                let q = truth.project(g).unwrap();
+                l.normalised_to_pixel(q[0], q[1])
+            })
+            .collect();
+        let (x0, x1) = px
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
+        let (y0, y1) = px
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
+        let roi = [x0 - 30.0, y0 - 30.0, x1 + 30.0, y1 + 30.0];
+        let fit = detect_lights(&img, Some(roi), &l, &model()).unwrap();
+        assert!(corner_error(&fit.pose, &truth) < 2.0);
+    }
+
+    #[test]
+    fn in_daylight_the_lights_do_not_stand_out_and_nothing_is_found() {
+        // The same lights over a bright ground: not several times the median.
+        let truth = camera(900.0, 47.0, 0.0, 5.0, 0.0);
+        let img = frame(&truth, 140, false);
+        let err = detect_lights(&img, None, &lens(), &model()).unwrap_err();
+        assert!(err.contains("green"), "{err}");
+    }
+
+    #[test]
+    fn edge_lights_without_a_threshold_bar_are_not_a_runway() {
+        let truth = camera(900.0, 47.0, 0.0, 5.0, 0.0);
+        let img = frame(&truth, 35, true);
+        assert!(detect_lights(&img, None, &lens(), &model()).is_err());
+    }
+
+    #[test]
+    fn a_bar_without_edge_lights_is_not_a_runway() {
+        let mut img = RgbImage::from_pixel(W, H, Rgb([30, 30, 30]));
+        for x in 300..340 {
+            img.put_pixel(x, 200, Rgb([60, 255, 100]));
+        }
+        let err = detect_lights(&img, None, &lens(), &model()).unwrap_err();
+        assert!(err.contains("beyond the bar"), "{err}");
+    }
+
+    #[test]
+    fn degenerate_input_is_an_error_not_a_panic() {
+        let tiny = RgbImage::from_pixel(4, 4, Rgb([255, 255, 255]));
+        assert!(detect_lights(&tiny, None, &lens(), &model()).is_err());
+        let dark = RgbImage::from_pixel(W, H, Rgb([0, 0, 0]));
+        assert!(detect_lights(&dark, None, &lens(), &model()).is_err());
+        // A region outside the frame, inside out, or not finite.
+        for roi in [
+            [900.0, 900.0, 950.0, 950.0],
+            [300.0, 200.0, 100.0, 50.0],
+            [f64::NAN, 0.0, f64::INFINITY, 10.0],
+        ] {
+            assert!(detect_lights(&dark, Some(roi), &lens(), &model()).is_err());
+        }
+        // Everything bright: too many light pixels (or none standing out).
+        let white = RgbImage::from_pixel(W, H, Rgb([255, 255, 255]));
+        assert!(detect_lights(&white, None, &lens(), &model()).is_err());
+    }
 }

@@ -498,13 +498,19 @@ pub(crate) fn fit_plane_pose(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A camera `height` m above the plane at `x = -dist` (runway frame: x
     /// forward along the runway, y left, z up), looking along +x, pitched down
     /// by `pitch_deg`, rolled by `roll_deg`.
-    fn camera(dist: f64, height: f64, lateral: f64, pitch_deg: f64, roll_deg: f64) -> PlanePose {
+    pub(crate) fn camera(
+        dist: f64,
+        height: f64,
+        lateral: f64,
+        pitch_deg: f64,
+        roll_deg: f64,
+    ) -> PlanePose {
         // Camera axes in the runway frame: right = -y, down = -z, forward = +x.
         let base = Matrix3::new(0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0);
         let p = pitch_deg.to_radians();
