@@ -220,6 +220,11 @@ impl Config {
             "track.refine_on_scale",
             "must be >= 1",
         )?;
+        check(
+            t.planar_refine_on_scale >= 1.0,
+            "track.planar_refine_on_scale",
+            "must be >= 1",
+        )?;
         check(d.max_roi_px >= 64, "detect.max_roi_px", "must be >= 64")?;
         check(t.max_box_px >= 16, "track.max_box_px", "must be >= 16")?;
         check(
@@ -530,6 +535,13 @@ pub struct TrackConfig {
     /// Refine at once (before `refine_every`) when the tracked box's size differs
     /// from the last detection's by more than this factor (1 disables).
     pub refine_on_scale: f64,
+    /// While the plane track follows the runway: refine at once when the poses
+    /// predict the ground near the aircraft has grown (or shrunk) by more than
+    /// this factor since the last detection (1 disables). Looser than
+    /// `refine_on_scale`, which bounds a box tracker's template: the plane track
+    /// follows the growth itself, and what goes stale is the keyframe, whose
+    /// SIFT features match across a larger scale change.
+    pub planar_refine_on_scale: f64,
     /// A detection whose box overlaps a live track by less than `min_iou` replaces
     /// the track only with at least this many inliers (twice as many for a plane
     /// track); otherwise the track is kept (a box track is still dropped after
@@ -549,6 +561,7 @@ impl Default for TrackConfig {
             max_box_px: 96,
             max_age_s: 3.0,
             refine_on_scale: 1.25,
+            planar_refine_on_scale: 1.5,
             override_inliers: 16,
         }
     }
@@ -741,6 +754,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("track.refine_every"), "{err}");
+        let err = Config::from_toml_str("[track]\nplanar_refine_on_scale = 0.9\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("track.planar_refine_on_scale"), "{err}");
     }
 
     #[test]

@@ -765,7 +765,13 @@ impl Monitor {
             }
             _ => false,
         } || self.pose_scale_change(time_s).is_some_and(|k| {
-            let limit = self.cfg.track.refine_on_scale;
+            // The plane track follows the growth itself; its keyframe's SIFT
+            // features match across more of it than a box tracker's template.
+            let limit = if plane_poly.is_some() {
+                self.cfg.track.planar_refine_on_scale
+            } else {
+                self.cfg.track.refine_on_scale
+            };
             limit > 1.0 && (k > limit || k < 1.0 / limit)
         });
         let need_detect = tracked.is_none()
@@ -781,7 +787,8 @@ impl Monitor {
                 _ => None,
             };
             let mut result = self.detect(img, roi, sample);
-            if result.is_err() && roi.is_some() {
+            // (A region that was the whole frame already gave its answer.)
+            if result.is_err() && roi.is_some_and(|r| r != [0.0, 0.0, w, h]) {
                 // The track may have drifted off the runway: search the whole frame.
                 result = self.detect(img, None, sample);
             }
