@@ -50,7 +50,7 @@ const RIDGE_SIGMAS: f32 = 8.0;
 /// ... and at least this many times the scene's median brightness.
 const SCENE_FACTOR: f32 = 2.5;
 /// ... and never darker than this (0–255).
-const MIN_LIGHT: f32 = 100.0;
+const MIN_LIGHT: f32 = 48.0;
 /// Green: the green channel exceeds red by this factor and blue by the next.
 const GREEN_OVER_RED: f32 = 1.2;
 const GREEN_OVER_BLUE: f32 = 1.05;
