@@ -84,6 +84,20 @@ struct Detection {
     lights: bool,
 }
 
+/// A runway leaving the frame through a side takes the plane track's corners
+/// with it, and the track ends while a sliver of runway is still in view (an
+/// off-track approach at close range). The last map then keeps moving by the
+/// track's last frame-to-frame image motion, for at most `track.max_age_s`,
+/// while its visible part stays at least `detect.min_area_px`. Detection runs
+/// on every coasting frame, and any accepted detection ends the coast.
+#[derive(Debug, Clone, Copy)]
+struct Coast {
+    h: M3,
+    w_sign: f64,
+    motion: M3,
+    since_s: f64,
+}
+
 /// A frame's keypoints (full-resolution pixels) and descriptors.
 type FrameFeatures = (Vec<[f64; 2]>, Vec<[u8; 128]>);
 
@@ -255,6 +269,13 @@ pub struct Monitor {
     plane_track: Option<PlaneTrack>,
     /// Reference polygon and whether it is the runway's (for the plane track's polygon).
     plane_corners: Option<(Quad, bool)>,
+    /// The plane track's last map (polygon space → frame, with its sign of w)
+    /// and the image motion between its last two frames.
+    plane_last: Option<(M3, f64)>,
+    plane_motion: Option<M3>,
+    /// Coasting on the plane track's last image motion after the runway left
+    /// through a side of the frame (see [`Coast`]).
+    coast: Option<Coast>,
     /// Last reported box and polygon (full-resolution pixels).
     last_box: Option<BBox>,
     last_corners: Option<Quad>,
@@ -361,6 +382,9 @@ impl Monitor {
             tracker_scale: 1,
             plane_track: None,
             plane_corners: None,
+            plane_last: None,
+            plane_motion: None,
+            coast: None,
             last_box: None,
             last_corners: None,
             det_box: None,
@@ -396,6 +420,9 @@ impl Monitor {
     fn reset_vision(&mut self) {
         self.tracker = None;
         self.plane_track = None;
+        self.plane_last = None;
+        self.plane_motion = None;
+        self.coast = None;
         self.last_box = None;
         self.last_corners = None;
         self.det_box = None;
@@ -667,6 +694,7 @@ impl Monitor {
         let mut plane_poly: Option<Option<Quad>> = None;
         if let Some(pt) = self.plane_track.as_mut() {
             let step = pt.follow(img);
+            let map = step.as_ref().map(|s| (s.h, s.w_sign));
             let placed = step.as_ref().and_then(|s| {
                 let (corners, bbox) = match self.plane_corners {
                     Some((q, true)) => {
@@ -681,14 +709,34 @@ impl Monitor {
                 (bbox_area(&bbox) >= self.cfg.detect.min_area_px)
                     .then(|| (bbox, plane_confidence(s), corners))
             });
-            match placed {
-                Some((b, c, q)) => {
+            match (placed, map) {
+                (Some((b, c, q)), Some((hm, sign))) => {
                     tracked = Some((b, c));
                     plane_poly = Some(q);
+                    self.plane_motion = self
+                        .plane_last
+                        .and_then(|(prev, _)| inverse(&prev))
+                        .map(|inv| compose(&hm, &inv));
+                    self.plane_last = Some((hm, sign));
                 }
-                None => {
+                _ => {
                     self.plane_track = None;
                     self.stats.tracker_losses += 1;
+                    // Lost at a side of the frame: coast (see [`Coast`]).
+                    let at_side = self.last_box.is_some_and(|b| {
+                        b[0] <= 1.0 || b[1] <= 1.0 || b[2] >= w - 1.0 || b[3] >= h - 1.0
+                    });
+                    self.coast = match (self.plane_last, self.plane_motion) {
+                        (Some((hm, sign)), Some(motion)) if at_side => Some(Coast {
+                            h: hm,
+                            w_sign: sign,
+                            motion,
+                            since_s: time_s,
+                        }),
+                        _ => None,
+                    };
+                    self.plane_last = None;
+                    self.plane_motion = None;
                 }
             }
         } else if let Some(tr) = self.tracker.as_mut() {
@@ -730,6 +778,30 @@ impl Monitor {
                     self.tracker = None;
                     self.stats.tracker_losses += 1;
                 }
+            }
+        }
+        let mut coasting = false;
+        if tracked.is_none() {
+            if let (Some(c), Some((q, true))) = (self.coast.as_mut(), self.plane_corners) {
+                c.h = compose(&c.motion, &c.h);
+                let placed = (time_s - c.since_s <= max_age)
+                    .then(|| map_polygon(&c.h, &q, c.w_sign))
+                    .flatten()
+                    .and_then(|(_, mapped, _)| visible_bbox(&mapped, w, h))
+                    .filter(|b| bbox_area(b) >= self.cfg.detect.min_area_px);
+                match placed {
+                    Some(b) => {
+                        tracked = Some((b, 0.0));
+                        coasting = true;
+                        rec.note = Some(
+                            "plane track lost at the frame's side; coasting on its last motion"
+                                .into(),
+                        );
+                    }
+                    None => self.coast = None,
+                }
+            } else {
+                self.coast = None;
             }
         }
         // A runway that overflows the bottom of the frame is under the aircraft,
@@ -775,6 +847,7 @@ impl Monitor {
             limit > 1.0 && (k > limit || k < 1.0 / limit)
         });
         let need_detect = tracked.is_none()
+            || coasting
             || self.frames_since_detect >= self.cfg.track.refine_every
             || (self.tracker.is_none() && self.plane_track.is_none())
             || grown;
@@ -805,7 +878,8 @@ impl Monitor {
             } else {
                 self.cfg.track.override_inliers
             };
-            if let (Ok(d), Some(tb)) = (&result, prior) {
+            // A coasted box is a prediction, not a track: it overrules nothing.
+            if let (Ok(d), Some(tb), false) = (&result, prior, coasting) {
                 let agree = iou(&tb, &d.bbox);
                 if agree < self.cfg.track.min_iou && d.inliers < override_inliers {
                     self.stats.rejected += 1;
@@ -1033,6 +1107,9 @@ impl Monitor {
     fn restart_tracker(&mut self, img: &RgbImage, d: &Detection) {
         let b = &d.bbox;
         self.plane_track = None;
+        self.plane_last = None;
+        self.plane_motion = None;
+        self.coast = None;
         // The plane track carries the detection's polygon exactly, errors
         // included; a weakly supported detection starts the box tracker, which
         // re-centres on the runway's appearance, until a strong one arrives.
@@ -1715,6 +1792,13 @@ fn expand_about(b: &BBox, focus: [f64; 2], k: f64) -> BBox {
 }
 
 /// `a · b`, scaled to unit Frobenius norm (a positive factor, so the sign of w is kept).
+/// The inverse of a 3×3 matrix, if it is invertible.
+fn inverse(m: &M3) -> Option<M3> {
+    let n = nalgebra::Matrix3::from_fn(|i, j| m[i][j]).try_inverse()?;
+    let out: M3 = std::array::from_fn(|i| std::array::from_fn(|j| n[(i, j)]));
+    out.iter().flatten().all(|v| v.is_finite()).then_some(out)
+}
+
 pub(crate) fn compose(a: &M3, b: &M3) -> M3 {
     let mut m = [[0.0; 3]; 3];
     for i in 0..3 {
