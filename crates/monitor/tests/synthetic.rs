@@ -66,7 +66,7 @@ fn background(seed: u64) -> RgbImage {
 }
 
 /// Extra background on each side of the frame, pixels.
-const BG_PAD: u32 = 200;
+const BG_PAD: u32 = 320;
 
 /// The frame-sized view of the background shifted right by `dx` pixels (the
 /// ground moves with the runway when the aircraft drifts).
@@ -308,4 +308,38 @@ fn blank_frames_give_no_detection_and_no_land() {
         assert!(!rec.detected, "frame {i}: false detection {:?}", rec.bbox);
         assert_ne!(rec.decision, Decision::Land);
     }
+}
+
+#[test]
+fn a_runway_leaving_through_the_side_is_followed_out_and_then_never_reported() {
+    // The runway slides out through the right side of the frame: it is fully
+    // gone after about frame 25. Boxes must follow it out, and nothing may be
+    // reported once it has gone (a coasting box included).
+    let recs = fly(Config::default(), 34, 10.0, |_| None);
+    let mut gone = 0;
+    for (r, t) in &recs {
+        if std::env::var_os("GLIDEPATH_TEST_VERBOSE").is_some() {
+            eprintln!(
+                "{} {:?} {:?} truth {:?} {:?}",
+                r.frame, r.source, r.bbox, t, r.note
+            );
+        }
+        let visible = t[2] > t[0] && (t[2] - t[0]) * (t[3] - t[1]) >= 40.0;
+        if !visible {
+            gone += 1;
+            assert!(
+                !r.detected && r.bbox.is_none(),
+                "frame {}: {:?} reported with the runway gone ({:?})",
+                r.frame,
+                r.bbox,
+                r.note
+            );
+        }
+    }
+    assert!(gone >= 5, "the runway left the frame on only {gone} frames");
+    let followed = recs
+        .iter()
+        .filter(|(r, t)| t[2] > t[0] && r.bbox.is_some_and(|b| iou(&b, t) >= 0.3))
+        .count();
+    assert!(followed >= 18, "followed on {followed} frames");
 }
