@@ -33,6 +33,7 @@ fn dot_portable(a: &[u8; 128], b: &[u8; 128]) -> u32 {
 }
 
 /// Dots of 4 queries with one train descriptor.
+#[cfg(test)]
 type Dot4 = fn(&[[u8; 128]; 4], &[u8; 128]) -> [u32; 4];
 
 fn dot4_portable(q: &[[u8; 128]; 4], t: &[u8; 128]) -> [u32; 4] {
@@ -48,6 +49,7 @@ fn dot4_portable(q: &[[u8; 128]; 4], t: &[u8; 128]) -> [u32; 4] {
 mod avx2 {
     use std::arch::x86_64::*;
 
+    #[cfg(test)]
     /// Dots of four u8 descriptors with one, using 16-bit multiply-add.
     ///
     /// # Safety
@@ -76,8 +78,63 @@ mod avx2 {
             out
         }
     }
+
+    /// [`dot4`] against every train descriptor (`out[t]` for `train[t]`), the
+    /// queries widened to 16 bits once for the whole pass: the widening
+    /// shuffles, not the multiply-adds, bound the per-descriptor kernel.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn dots4(q: &[[u8; 128]; 4], train: &[[u8; 128]], out: &mut [[u32; 4]]) {
+        // SAFETY: all loads are unaligned loads of 16 bytes inside 128-byte
+        // arrays, the store one of 16 bytes into a [u32; 4].
+        unsafe {
+            let mut qw = [[_mm256_setzero_si256(); 8]; 4];
+            for (j, row) in qw.iter_mut().enumerate() {
+                for (k, v) in row.iter_mut().enumerate() {
+                    *v = _mm256_cvtepu8_epi16(_mm_loadu_si128(q[j].as_ptr().add(16 * k).cast()));
+                }
+            }
+            for (o, t) in out.iter_mut().zip(train) {
+                let mut acc = [_mm256_setzero_si256(); 4];
+                for k in 0..8 {
+                    let tv = _mm256_cvtepu8_epi16(_mm_loadu_si128(t.as_ptr().add(16 * k).cast()));
+                    for (j, a) in acc.iter_mut().enumerate() {
+                        *a = _mm256_add_epi32(*a, _mm256_madd_epi16(qw[j][k], tv));
+                    }
+                }
+                let s01 = _mm256_hadd_epi32(acc[0], acc[1]);
+                let s23 = _mm256_hadd_epi32(acc[2], acc[3]);
+                let s = _mm256_hadd_epi32(s01, s23);
+                let lo = _mm256_castsi256_si128(s);
+                let hi = _mm256_extracti128_si256(s, 1);
+                _mm_storeu_si128(o.as_mut_ptr().cast(), _mm_add_epi32(lo, hi));
+            }
+        }
+    }
 }
 
+/// Dot products of the 4 query descriptors `q` with every train descriptor,
+/// into `out[t]` (`out` as long as `train`).
+type Dots4 = fn(&[[u8; 128]; 4], &[[u8; 128]], &mut [[u32; 4]]);
+
+fn dots4_portable(q: &[[u8; 128]; 4], train: &[[u8; 128]], out: &mut [[u32; 4]]) {
+    for (o, t) in out.iter_mut().zip(train) {
+        *o = dot4_portable(q, t);
+    }
+}
+
+fn pick_dots4() -> Dots4 {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 was detected at run time.
+        return |q, train, out| unsafe { avx2::dots4(q, train, out) };
+    }
+    dots4_portable
+}
+
+#[cfg(test)]
 fn pick_dot4() -> Dot4 {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
@@ -124,18 +181,19 @@ pub fn knn2(
     }
     let nq: Vec<u32> = query.iter().map(norm2).collect();
     let nt: Vec<u32> = train.iter().map(norm2).collect();
-    let dot4 = pick_dot4();
+    let dots4 = pick_dots4();
+    let mut dots = vec![[0u32; 4]; train.len()];
     let zero = [0u8; 128];
     for qb in (0..query.len()).step_by(4) {
         let n = (query.len() - qb).min(4);
         let mut block = [zero; 4];
         block[..n].copy_from_slice(&query[qb..qb + n]);
         let mut ks = [empty; 4];
-        for (t, td) in train.iter().enumerate() {
-            let dots = dot4(&block, td);
+        dots4(&block, train, &mut dots);
+        for (t, dt) in dots.iter().enumerate() {
             for j in 0..n {
                 // ‖a−b‖² ≥ 0 exactly in integers.
-                let d2 = nq[qb + j] + nt[t] - 2 * dots[j];
+                let d2 = nq[qb + j] + nt[t] - 2 * dt[j];
                 push(&mut ks[j], d2, t);
                 if reverse && d2 < rev[t].1 {
                     rev[t] = (qb + j, d2);
@@ -238,6 +296,16 @@ mod tests {
         // The portable kernel agrees with whatever kernel ran.
         let block = [q[0], q[1], q[2], q[3]];
         assert_eq!(dot4_portable(&block, &t[5]), pick_dot4()(&block, &t[5]));
+        // The whole-pass kernel gives the per-descriptor products, on extreme values too.
+        let mut ext = t.clone();
+        ext.push([255u8; 128]);
+        ext.push([0u8; 128]);
+        let qb = [[255u8; 128], q[1], [0u8; 128], q[3]];
+        let (mut fast, mut slow) = (vec![[0u32; 4]; ext.len()], vec![[0u32; 4]; ext.len()]);
+        pick_dots4()(&qb, &ext, &mut fast);
+        dots4_portable(&qb, &ext, &mut slow);
+        assert_eq!(fast, slow);
+        assert_eq!(fast[ext.len() - 2][0], 128 * 255 * 255);
     }
 
     #[test]
