@@ -433,8 +433,9 @@ pub struct DetectConfig {
     /// With telemetry and runway.json: the detected runway may be this many times
     /// larger or smaller than expected from the distance (GNSS is not trusted: generous).
     pub size_tolerance: f64,
-    /// With telemetry and runway.json: the detected centre may be off the projected
-    /// runway by this fraction of the image width (0 disables the check).
+    /// With telemetry and runway.json: the detected threshold's centre may be
+    /// this fraction of the image width across from where the bearing to the
+    /// threshold and the attitude put it (0 disables the check).
     pub position_tolerance: f64,
     /// After a detection, match only the references nearest in distance_m to the
     /// current estimate (this many; the full set is searched again after a miss).
@@ -476,7 +477,7 @@ impl Default for DetectConfig {
             max_roi_px: 640,
             min_area_px: 40.0,
             size_tolerance: 4.0,
-            position_tolerance: 0.5,
+            position_tolerance: 0.25,
             nearest_references: 3,
             max_scale_ratio: 16.0,
             keyframe_max_chain: 20,

@@ -1451,6 +1451,7 @@ impl Monitor {
         };
         if let (Some(c), true) = (quad, has_corners) {
             self.check_size(&c, sample).map_err(|e| e.to_string())?;
+            self.check_position(&c, sample).map_err(|e| e.to_string())?;
         }
         if has_corners && !all_in_front {
             self.check_clipped(sample).map_err(|e| e.to_string())?;
@@ -1636,6 +1637,7 @@ impl Monitor {
         let quad: Option<Quad> = all_in_front.then(|| [mapped[0], mapped[1], mapped[2], mapped[3]]);
         if let Some(c) = quad {
             self.check_size(&c, sample).map_err(|e| e.to_string())?;
+            self.check_position(&c, sample).map_err(|e| e.to_string())?;
         } else {
             self.check_clipped(sample).map_err(|e| e.to_string())?;
         }
@@ -1675,6 +1677,38 @@ impl Monitor {
         };
         if min_ahead > CLIPPED_MIN_AHEAD_M {
             return Err(Reject::ClippedFar { ahead_m: min_ahead });
+        }
+        Ok(())
+    }
+
+    /// With telemetry and runway.json: the threshold's centre (the near
+    /// corners' midpoint) must be within `position_tolerance` of the image width
+    /// of where the bearing to it (GNSS position against runway.json) and the
+    /// attitude (heading, pitch and roll) put it across the image. Only the
+    /// horizontal position is checked: the vertical one would need the camera's
+    /// mount pitch, which camera.json does not give. GNSS and heading are not
+    /// trusted, so the default (0.25 of the width, about ±14° at a 56° field of
+    /// view) is generous; it catches a detection on the wrong side of the
+    /// frame, such as a second runway or a road. Skipped within 200 m of the
+    /// threshold, where the bearing turns fast.
+    fn check_position(&self, c: &Quad, sample: Option<&TelemetrySample>) -> Result<(), Reject> {
+        let tol = self.cfg.detect.position_tolerance;
+        let (Some(s), Some(lf), true) = (sample, &self.threshold_frame, tol > 0.0) else {
+            return Ok(());
+        };
+        let a = lf.to_enu(s.lat_deg, s.lon_deg, s.alt_m);
+        // From the aircraft to the threshold: north, east, down.
+        let (n, e, d) = (-a[1], -a[0], a[2]);
+        if n.hypot(e) <= 200.0 || n.hypot(e).is_nan() {
+            return Ok(());
+        }
+        let Some(expected) = threshold_u(&self.camera, [n, e, d], s) else {
+            return Ok(());
+        };
+        let measured = 0.5 * (c[0][0] + c[3][0]);
+        let offset = (measured - expected).abs();
+        if offset > tol * self.camera.width as f64 || offset.is_nan() {
+            return Err(Reject::Position { offset_px: offset });
         }
         Ok(())
     }
@@ -1792,6 +1826,28 @@ fn expand_about(b: &BBox, focus: [f64; 2], k: f64) -> BBox {
 }
 
 /// `a · b`, scaled to unit Frobenius norm (a positive factor, so the sign of w is kept).
+/// Where across the image (pixel column) a point lies whose direction from the
+/// aircraft is `ned` (north, east, down, metres), given the attitude of `s`,
+/// for a camera looking along the body's x axis; `None` behind the camera.
+fn threshold_u(camera: &Camera, ned: [f64; 3], s: &TelemetrySample) -> Option<f64> {
+    let [n, e, d] = ned;
+    let (psi, th, ph) = (
+        s.heading_deg.to_radians(),
+        s.pitch_deg.to_radians(),
+        s.roll_deg.to_radians(),
+    );
+    // Into the body frame (x forward, y right, z down): yaw, pitch, roll.
+    let (x1, y1, z1) = (
+        psi.cos() * n + psi.sin() * e,
+        -psi.sin() * n + psi.cos() * e,
+        d,
+    );
+    let (x2, z2) = (th.cos() * x1 - th.sin() * z1, th.sin() * x1 + th.cos() * z1);
+    let y3 = ph.cos() * y1 + ph.sin() * z2;
+    let u = camera.cx + camera.fx * y3 / x2;
+    (x2 > 0.0 && u.is_finite()).then_some(u)
+}
+
 /// The inverse of a 3×3 matrix, if it is invertible.
 fn inverse(m: &M3) -> Option<M3> {
     let n = nalgebra::Matrix3::from_fn(|i, j| m[i][j]).try_inverse()?;
@@ -1869,6 +1925,44 @@ mod tests {
             assert!(c > last && c < 1.0, "{psr} -> {c}");
             last = c;
         }
+    }
+
+    #[test]
+    fn the_threshold_lies_across_the_image_where_bearing_and_attitude_put_it() {
+        let cam = Camera {
+            width: 640,
+            height: 360,
+            fx: 600.0,
+            fy: 600.0,
+            cx: 320.0,
+            cy: 180.0,
+            static_point: [320.0, 160.0],
+            distortion: None,
+        };
+        let att = |heading_deg: f64, roll_deg: f64| TelemetrySample {
+            time_s: 0.0,
+            lat_deg: 0.0,
+            lon_deg: 0.0,
+            alt_m: 0.0,
+            roll_deg,
+            pitch_deg: 0.0,
+            heading_deg,
+            ground_speed_mps: None,
+            track_deg: None,
+            landing_active: true,
+        };
+        // 1000 m due north, 50 m below.
+        let ned = [1000.0, 0.0, 50.0];
+        let u = |h: f64, r: f64| threshold_u(&cam, ned, &att(h, r)).unwrap();
+        assert!((u(0.0, 0.0) - 320.0).abs() < 1e-9);
+        // Heading 10° right of it: the threshold appears 10° left.
+        let left = 320.0 - 600.0 * 10f64.to_radians().tan();
+        assert!((u(10.0, 0.0) - left).abs() < 1e-6);
+        // Rolled right, a point below the nose moves right in the image.
+        assert!(u(0.0, 20.0) > 320.0 + 5.0);
+        assert!(u(0.0, -20.0) < 320.0 - 5.0);
+        // Behind the aircraft: nothing.
+        assert!(threshold_u(&cam, ned, &att(180.0, 0.0)).is_none());
     }
 
     #[test]
