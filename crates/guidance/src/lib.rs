@@ -26,6 +26,7 @@ mod attitude;
 pub mod dlt;
 mod lens;
 mod pose;
+pub mod rigid;
 
 pub use attitude::{
     aircraft_camera_pose, body_to_runway, camera_to_body, euler_of_body_to_runway, predict_corners,

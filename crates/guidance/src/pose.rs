@@ -2,12 +2,14 @@
 
 use crate::dlt::homography_dlt;
 use crate::lens::Lens;
+use crate::rigid::{
+    levenberg_marquardt, nearest_rotation, plane_pose_from_homography, HomographyPoseError, Mat6,
+    Vec6,
+};
 use crate::{guidance_from_pose, CameraPose, Guidance, GuidanceConfig, GuidanceError, RunwayModel};
 use glidepath_io::Camera;
 use nalgebra::{Matrix3, Rotation3, SMatrix, SVector, Vector3};
 
-type Mat6 = SMatrix<f64, 6, 6>;
-type Vec6 = SVector<f64, 6>;
 type Jac = SMatrix<f64, 8, 6>;
 type Res = SVector<f64, 8>;
 
@@ -128,53 +130,20 @@ fn homography(src: &[[f64; 2]; 4], dst: &[[f64; 2]; 4]) -> Result<Matrix3<f64>, 
         .ok_or_else(|| GuidanceError::Degenerate("no homography through the 4 corners".into()))
 }
 
-/// Nearest rotation to `m` (SVD), `det = +1`.
-fn orthonormalise(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
-    let svd = m.svd(true, true);
-    let (u, vt) = match (svd.u, svd.v_t) {
-        (Some(u), Some(vt)) => (u, vt),
-        _ => return None,
-    };
-    let mut r = u * vt;
-    if r.determinant() < 0.0 {
-        let mut u2 = u;
-        u2.column_mut(2).neg_mut();
-        r = u2 * vt;
-    }
-    Some(r)
-}
-
 /// Initial pose from the homography of plane points to normalised image points.
 fn pose_from_homography(
     h: &Matrix3<f64>,
     plane: &[[f64; 2]; 4],
 ) -> Result<CameraPose, GuidanceError> {
-    // the sign making every corner's depth positive
-    let depths: Vec<f64> = plane
-        .iter()
-        .map(|p| (h * Vector3::new(p[0], p[1], 1.0))[2])
-        .collect();
-    let sign = if depths.iter().all(|&d| d > 0.0) {
-        1.0
-    } else if depths.iter().all(|&d| d < 0.0) {
-        -1.0
-    } else {
-        return Err(GuidanceError::Degenerate(
+    let (r, t) = plane_pose_from_homography(h, plane).map_err(|e| match e {
+        HomographyPoseError::Straddles => GuidanceError::Degenerate(
             "the corners cannot all lie in front of the camera (polygon crosses the horizon)"
                 .into(),
-        ));
-    };
-    let h = h * sign;
-    let h1: Vector3<f64> = h.column(0).into();
-    let h2: Vector3<f64> = h.column(1).into();
-    let h3: Vector3<f64> = h.column(2).into();
-    let n = (h1.norm() + h2.norm()) / 2.0;
-    if !(n > 0.0) {
-        return Err(GuidanceError::Degenerate("degenerate homography".into()));
-    }
-    let (r1, r2, t) = (h1 / n, h2 / n, h3 / n);
-    let m = Matrix3::from_columns(&[r1, r2, r1.cross(&r2)]);
-    let r = orthonormalise(&m).ok_or(GuidanceError::Degenerate("SVD failed".into()))?;
+        ),
+        HomographyPoseError::Degenerate => {
+            GuidanceError::Degenerate("degenerate homography".into())
+        }
+    })?;
     let centre = -(r.transpose() * t);
     Ok(CameraPose { rot_wc: r, centre })
 }
@@ -285,7 +254,7 @@ fn edge_width_start(norm: &[[f64; 2]; 4], model: &RunwayModel) -> Option<CameraP
     let up = axis.cross(&left);
     // columns: world x, y, z axes in camera coordinates => rot_cw^T
     let rot_wc = Matrix3::from_columns(&[axis, left, up]);
-    let rot_wc = orthonormalise(&rot_wc)?;
+    let rot_wc = nearest_rotation(&rot_wc)?;
     let mut pts = [Vector3::zeros(); 4];
     for (p, c) in pts.iter_mut().zip(model.corners.iter()) {
         *p = Vector3::new(c[0], c[1], 0.0);
@@ -296,51 +265,25 @@ fn edge_width_start(norm: &[[f64; 2]; 4], model: &RunwayModel) -> Option<CameraP
 
 /// Levenberg–Marquardt on the pixel reprojection error.
 fn refine(
-    mut pose: CameraPose,
+    pose: CameraPose,
     lens: &Lens,
     pts: &[Vector3<f64>; 4],
     obs: &[[f64; 2]; 4],
 ) -> Result<CameraPose, GuidanceError> {
-    let mut r = residuals(&pose, lens, pts, obs).ok_or(GuidanceError::Degenerate(
-        "initial pose puts a corner behind the camera".into(),
-    ))?;
-    let mut cost = r.norm_squared();
-    let mut mu = 1e-3;
-    for _ in 0..100 {
-        let Some(j) = jacobian(&pose, lens, pts, obs) else {
-            break;
-        };
-        let jtj: Mat6 = j.transpose() * j;
-        let g: Vec6 = j.transpose() * r;
-        let mut improved = false;
-        for _ in 0..12 {
-            let mut a = jtj;
-            for k in 0..6 {
-                a[(k, k)] += mu * jtj[(k, k)].max(1e-12);
-            }
-            let Some(step) = a.cholesky().map(|c| c.solve(&(-g))) else {
-                mu *= 10.0;
-                continue;
-            };
-            let cand = perturb(&pose, &step);
-            match residuals(&cand, lens, pts, obs) {
-                Some(rc) if rc.norm_squared() < cost => {
-                    let small = cost - rc.norm_squared() < 1e-14 * (1.0 + cost);
-                    pose = cand;
-                    r = rc;
-                    cost = r.norm_squared();
-                    mu = (mu * 0.3).max(1e-12);
-                    improved = !small;
-                    break;
-                }
-                _ => mu *= 10.0,
-            }
-        }
-        if !improved {
-            break;
-        }
+    if residuals(&pose, lens, pts, obs).is_none() {
+        return Err(GuidanceError::Degenerate(
+            "initial pose puts a corner behind the camera".into(),
+        ));
     }
-    Ok(pose)
+    let cost = |p: &CameraPose| residuals(p, lens, pts, obs).map(|r| r.norm_squared());
+    let normal = |p: &CameraPose| -> Option<(Mat6, Vec6)> {
+        let r = residuals(p, lens, pts, obs)?;
+        let j = jacobian(p, lens, pts, obs)?;
+        Some((j.transpose() * j, j.transpose() * r))
+    };
+    Ok(levenberg_marquardt(
+        pose, 100, 12, 1e-14, cost, normal, perturb,
+    ))
 }
 
 /// The camera pose that best explains the 4 corner pixels (near-left,

@@ -19,6 +19,7 @@
 
 use glidepath_features::rng::SplitMix64;
 use glidepath_guidance::dlt::{hartley_normaliser, homography_dlt, transform};
+use glidepath_guidance::rigid::{levenberg_marquardt, plane_pose_from_homography, Mat6, Vec6};
 use nalgebra::{Matrix3, Rotation3, SMatrix, SVector, Vector3};
 
 /// A point of the runway plane, metres.
@@ -230,40 +231,11 @@ fn homography4(src: &[[f64; 2]; 4], dst: &[[f64; 2]; 4]) -> Option<Matrix3<f64>>
     (norm > 0.0 && hm.iter().all(|v| v.is_finite())).then(|| hm / norm)
 }
 
-/// Nearest rotation (SVD), `det = +1`.
-fn orthonormalise(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
-    let svd = m.svd(true, true);
-    let (mut u, vt) = (svd.u?, svd.v_t?);
-    let mut r = u * vt;
-    if r.determinant() < 0.0 {
-        u.column_mut(2).neg_mut();
-        r = u * vt;
-    }
-    r.iter().all(|v| v.is_finite()).then_some(r)
-}
-
 /// The pose of a ground → normalised-image homography, with the sign that puts
 /// the points `front` in front of the camera; `None` if no sign does.
 fn pose_from_homography(h: &Matrix3<f64>, front: &[[f64; 2]]) -> Option<PlanePose> {
-    let depth = |g: &[f64; 2]| h[(2, 0)] * g[0] + h[(2, 1)] * g[1] + h[(2, 2)];
-    let sign = if front.iter().all(|g| depth(g) > 0.0) {
-        1.0
-    } else if front.iter().all(|g| depth(g) < 0.0) {
-        -1.0
-    } else {
-        return None;
-    };
-    let h = h * sign;
-    let h1: Vector3<f64> = h.column(0).into();
-    let h2: Vector3<f64> = h.column(1).into();
-    let h3: Vector3<f64> = h.column(2).into();
-    let n = (h1.norm() + h2.norm()) / 2.0;
-    if !(n > 0.0) {
-        return None;
-    }
-    let (r1, r2) = (h1 / n, h2 / n);
-    let rot = orthonormalise(&Matrix3::from_columns(&[r1, r2, r1.cross(&r2)]))?;
-    Some(PlanePose { rot, t: h3 / n })
+    let (rot, t) = plane_pose_from_homography(h, front).ok()?;
+    Some(PlanePose { rot, t })
 }
 
 /// Squared reprojection error of one correspondence, infinite behind the camera.
@@ -299,21 +271,18 @@ fn inliers_of(pose: &PlanePose, ground: &[Ground], norm: &[[f64; 2]], t2: f64) -
 /// Levenberg–Marquardt on the normalised reprojection error of `idx`, over
 /// the rotation (a left perturbation) and the translation.
 pub(crate) fn refine(
-    mut pose: PlanePose,
+    pose: PlanePose,
     ground: &[Ground],
     norm: &[[f64; 2]],
     idx: &[usize],
     iterations: usize,
 ) -> PlanePose {
-    let cost_of = |p: &PlanePose| -> f64 { idx.iter().map(|&i| err2(p, ground[i], norm[i])).sum() };
-    let mut cost = cost_of(&pose);
-    if !cost.is_finite() {
-        return pose;
-    }
-    let mut mu = 1e-3;
-    for _ in 0..iterations {
-        let mut jtj = SMatrix::<f64, 6, 6>::zeros();
-        let mut jtr = SVector::<f64, 6>::zeros();
+    let cost = |p: &PlanePose| -> Option<f64> {
+        Some(idx.iter().map(|&i| err2(p, ground[i], norm[i])).sum())
+    };
+    let normal = |pose: &PlanePose| -> Option<(Mat6, Vec6)> {
+        let mut jtj = Mat6::zeros();
+        let mut jtr = Vec6::zeros();
         for &i in idx {
             let g = Vector3::new(ground[i][0], ground[i][1], 0.0);
             let rg = pose.rot * g;
@@ -331,43 +300,21 @@ pub(crate) fn refine(
             let skew = rg.cross_matrix();
             for (d, r) in [(du, res[0]), (dv, res[1])] {
                 let jw = -(skew.transpose() * d);
-                let row =
-                    SVector::<f64, 6>::from_column_slice(&[jw[0], jw[1], jw[2], d[0], d[1], d[2]]);
+                let row = Vec6::from_column_slice(&[jw[0], jw[1], jw[2], d[0], d[1], d[2]]);
                 jtj += row * row.transpose();
                 jtr += row * r;
             }
         }
-        let mut improved = false;
-        for _ in 0..10 {
-            let mut a = jtj;
-            for k in 0..6 {
-                a[(k, k)] += mu * jtj[(k, k)].max(1e-12);
-            }
-            let Some(step) = a.cholesky().map(|c| c.solve(&(-jtr))) else {
-                mu *= 10.0;
-                continue;
-            };
-            let w = Rotation3::from_scaled_axis(Vector3::new(step[0], step[1], step[2]));
-            let cand = PlanePose {
-                rot: w.matrix() * pose.rot,
-                t: pose.t + Vector3::new(step[3], step[4], step[5]),
-            };
-            let c = cost_of(&cand);
-            if c < cost {
-                let small = cost - c < 1e-12 * (1.0 + cost);
-                pose = cand;
-                cost = c;
-                mu = (mu * 0.3).max(1e-12);
-                improved = !small;
-                break;
-            }
-            mu *= 10.0;
+        Some((jtj, jtr))
+    };
+    let apply = |pose: &PlanePose, step: &Vec6| {
+        let w = Rotation3::from_scaled_axis(Vector3::new(step[0], step[1], step[2]));
+        PlanePose {
+            rot: w.matrix() * pose.rot,
+            t: pose.t + Vector3::new(step[3], step[4], step[5]),
         }
-        if !improved {
-            break;
-        }
-    }
-    pose
+    };
+    levenberg_marquardt(pose, iterations, 10, 1e-12, cost, normal, apply)
 }
 
 /// Fits the camera pose to ground-point ↔ normalised-image-point matches by
