@@ -7,7 +7,7 @@
 //! camera) comes out exactly as it would from a detection, perspective
 //! included, instead of a box of fixed shape.
 
-use glidepath_track::{PlanarParams, PlanarTracker};
+use glidepath_track::{FrameCrop, PlanarParams, PlanarTracker};
 use image::RgbImage;
 
 use crate::geometry::BBox;
@@ -55,7 +55,6 @@ impl PlaneTrack {
         let (w, h) = img.dimensions();
         let scale = w.max(h).div_ceil(max_px.max(16)).clamp(1, 8);
         let f = scale as f64;
-        let gray = gray_crop(img, 0, 0, w, h, scale);
         let quad = [
             [bbox[0] / f, bbox[1] / f],
             [bbox[2] / f, bbox[1] / f],
@@ -63,7 +62,25 @@ impl PlaneTrack {
             [bbox[0] / f, bbox[3] / f],
         ];
         let mut tracker = PlanarTracker::new(PlanarParams::default());
-        tracker.init(&gray, quad).ok()?;
+        // Only the part of the frame the tracker reads is converted to grey.
+        let (tw, th) = (w / scale, h / scale);
+        let win = tracker.start_window(&quad, tw, th)?;
+        let gray = gray_crop(
+            img,
+            win[0] * scale,
+            win[1] * scale,
+            win[2] * scale,
+            win[3] * scale,
+            scale,
+        );
+        let crop = FrameCrop {
+            image: &gray,
+            x: win[0],
+            y: win[1],
+            frame_w: tw,
+            frame_h: th,
+        };
+        tracker.init_crop(&crop, quad).ok()?;
         Some(PlaneTrack {
             tracker,
             scale,
@@ -75,8 +92,17 @@ impl PlaneTrack {
     /// Follows the plane into `img`; `None` when the track is lost.
     pub(crate) fn follow(&mut self, img: &RgbImage) -> Option<PlaneStep> {
         let (w, h) = img.dimensions();
-        let gray = gray_crop(img, 0, 0, w, h, self.scale);
-        let out = self.tracker.update(&gray).ok()?;
+        let s = self.scale;
+        let win = self.tracker.next_window()?;
+        let gray = gray_crop(img, win[0] * s, win[1] * s, win[2] * s, win[3] * s, s);
+        let crop = FrameCrop {
+            image: &gray,
+            x: win[0],
+            y: win[1],
+            frame_w: w / s,
+            frame_h: h / s,
+        };
+        let out = self.tracker.update_crop(&crop).ok()?;
         if out.lost {
             return None;
         }

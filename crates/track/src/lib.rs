@@ -23,7 +23,7 @@ pub use csrt::{Csrt, CsrtParams};
 pub use features::FeatureSet;
 pub use kcf::{Kcf, KcfParams};
 pub use mosse::{Mosse, MosseParams};
-pub use planar::{PlanarOutput, PlanarParams, PlanarTracker};
+pub use planar::{FrameCrop, PlanarOutput, PlanarParams, PlanarTracker};
 pub use scale::ScaleParams;
 
 use image::RgbImage;
@@ -46,6 +46,9 @@ pub enum TrackError {
         /// Height of the first frame.
         want_h: u32,
     },
+    /// A crop of a frame does not lie inside the frame.
+    #[error("bad crop: {0}")]
+    BadCrop(String),
     /// `update` was called before `init`.
     #[error("tracker not initialised")]
     NotInitialised,

@@ -192,25 +192,93 @@ impl Level {
     }
 }
 
-/// The pyramid of the window `rect` (x0, y0, x1, y1, whole-frame pixels) of
-/// `gray`; the window's origin is aligned so that every level starts on a
+/// A window of a grey frame: `image` holds the frame's pixels from (`x`, `y`)
+/// on, in a frame of `frame_w`×`frame_h`. The planar tracker reads only the
+/// neighbourhood of the runway ([`PlanarTracker::next_window`]), so a caller
+/// that converts frames to grey need convert only that.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameCrop<'a> {
+    /// The window's pixels.
+    pub image: &'a GrayImage,
+    /// Column of the window's first pixel in the frame.
+    pub x: u32,
+    /// Row of the window's first pixel in the frame.
+    pub y: u32,
+    /// Width of the whole frame.
+    pub frame_w: u32,
+    /// Height of the whole frame.
+    pub frame_h: u32,
+}
+
+impl<'a> FrameCrop<'a> {
+    /// The whole frame.
+    pub fn whole(image: &'a GrayImage) -> FrameCrop<'a> {
+        FrameCrop {
+            image,
+            x: 0,
+            y: 0,
+            frame_w: image.width(),
+            frame_h: image.height(),
+        }
+    }
+
+    fn check(&self) -> Result<(), TrackError> {
+        let (w, h) = self.image.dimensions();
+        if self.x as u64 + w as u64 > self.frame_w as u64
+            || self.y as u64 + h as u64 > self.frame_h as u64
+        {
+            return Err(TrackError::BadCrop(format!(
+                "{w}x{h} at ({}, {}) overflows the {}x{} frame",
+                self.x, self.y, self.frame_w, self.frame_h
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The frame window `rect` (x0, y0, x1, y1, frame pixels) clamped to the frame,
+/// its origin aligned so that every one of `levels` pyramid levels starts on a
 /// whole pixel.
-fn pyramid(gray: &GrayImage, levels: usize, rect: [f64; 4]) -> Vec<Level> {
-    let (fw, fh) = (gray.width() as usize, gray.height() as usize);
+fn aligned_rect(rect: [f64; 4], levels: usize, fw: u32, fh: u32) -> [usize; 4] {
     let align = 1usize << (levels.max(1) - 1).min(8);
+    let (fw, fh) = (fw as usize, fh as usize);
     let clampx = |v: f64| (v.max(0.0) as usize).min(fw);
     let clampy = |v: f64| (v.max(0.0) as usize).min(fh);
-    let (x0, y0) = (
+    [
         clampx(rect[0]) / align * align,
         clampy(rect[1]) / align * align,
-    );
-    let (x1, y1) = (clampx(rect[2].ceil()), clampy(rect[3].ceil()));
+        clampx(rect[2].ceil()),
+        clampy(rect[3].ceil()),
+    ]
+}
+
+/// The pyramid of the window `rect` (x0, y0, x1, y1, frame pixels) of the
+/// frame `src` is a crop of, as far as the crop covers it; the window's origin
+/// is aligned so that every level starts on a whole pixel.
+fn pyramid(src: &FrameCrop, levels: usize, rect: [f64; 4]) -> Vec<Level> {
+    let align = 1usize << (levels.max(1) - 1).min(8);
+    let r = aligned_rect(rect, levels, src.frame_w, src.frame_h);
+    let (sx, sy) = (src.x as usize, src.y as usize);
+    let (iw, ih) = (src.image.width() as usize, src.image.height() as usize);
+    let x0 = r[0].max(sx.div_ceil(align) * align);
+    let y0 = r[1].max(sy.div_ceil(align) * align);
+    let (x1, y1) = (r[2].min(sx + iw), r[3].min(sy + ih));
     let (w, h) = (x1.saturating_sub(x0).max(1), y1.saturating_sub(y0).max(1));
-    let raw = gray.as_raw();
+    let raw = src.image.as_raw();
     let mut base = Vec::with_capacity(w * h);
     for y in y0..y0 + h {
-        for x in x0..x0 + w {
-            base.push(raw.get(y * fw + x).copied().unwrap_or(0) as f32);
+        if y < sy + ih && x0 + w <= sx + iw {
+            let i = (y - sy) * iw + (x0 - sx);
+            base.extend(raw[i..i + w].iter().map(|&v| v as f32));
+        } else {
+            // Only when the crop covers nothing of the window (w or h is 1).
+            base.extend((x0..x0 + w).map(|x| {
+                if x < sx + iw && y < sy + ih {
+                    raw[(y - sy) * iw + (x - sx)] as f32
+                } else {
+                    0.0
+                }
+            }));
         }
     }
     let mut out = vec![Level::new(x0, y0, w, h, base)];
@@ -577,18 +645,39 @@ impl PlanarTracker {
     /// polygon is not a convex quadrilateral with finite corners, or when the
     /// ground around it has too few trackable corners.
     pub fn init(&mut self, gray: &GrayImage, quad: [[f64; 2]; 4]) -> Result<(), TrackError> {
+        self.init_crop(&FrameCrop::whole(gray), quad)
+    }
+
+    /// The part of a `frame_w`×`frame_h` frame (x0, y0, x1, y1) that
+    /// [`PlanarTracker::init_crop`] reads to start on `quad`; None when the
+    /// polygon is outside the frame.
+    pub fn start_window(
+        &self,
+        quad: &[[f64; 2]; 4],
+        frame_w: u32,
+        frame_h: u32,
+    ) -> Option<[u32; 4]> {
+        let bbox = frame_box(quad, frame_w as f64, frame_h as f64)?;
+        let r = aligned_rect(self.window(&[bbox]), self.params.levels, frame_w, frame_h);
+        Some(r.map(|v| v as u32))
+    }
+
+    /// [`PlanarTracker::init`] on a crop of the frame (which should cover
+    /// [`PlanarTracker::start_window`]; what it leaves out is not searched).
+    pub fn init_crop(&mut self, crop: &FrameCrop, quad: [[f64; 2]; 4]) -> Result<(), TrackError> {
+        crop.check()?;
         if !quad.iter().flatten().all(|v| v.is_finite()) || !convex(&quad) {
             return Err(TrackError::BadBox(format!(
                 "polygon {quad:?} is not a convex quadrilateral"
             )));
         }
-        let (fw, fh) = (gray.width() as f64, gray.height() as f64);
+        let (fw, fh) = (crop.frame_w as f64, crop.frame_h as f64);
         let Some(bbox) = frame_box(&quad, fw, fh) else {
             return Err(TrackError::BadBox(format!(
                 "polygon {quad:?} is outside the {fw}x{fh} frame"
             )));
         };
-        let pyr = pyramid(gray, self.params.levels, self.window(&[bbox]));
+        let pyr = pyramid(crop, self.params.levels, self.window(&[bbox]));
         let pts = corners(
             &pyr[0],
             self.region(&bbox),
@@ -610,7 +699,7 @@ impl PlanarTracker {
         self.bbox = bbox;
         self.total = IDENTITY;
         self.motion = IDENTITY;
-        self.size = gray.dimensions();
+        self.size = (crop.frame_w, crop.frame_h);
         Ok(())
     }
 
@@ -660,26 +749,56 @@ impl PlanarTracker {
         }
     }
 
+    /// The window of the next frame the next update reads: the neighbourhood
+    /// of the polygon, where it was and where the motion predicts it.
+    fn next_rect(&self) -> [f64; 4] {
+        let (fw, fh) = (self.size.0 as f64, self.size.1 as f64);
+        let b = self.bbox;
+        let box_corners = [[b[0], b[1]], [b[2], b[1]], [b[2], b[3]], [b[0], b[3]]];
+        let predicted = frame_box(&map_front(&self.motion, &box_corners), fw, fh).unwrap_or(b);
+        self.window(&[b, predicted])
+    }
+
+    /// The part of the next frame (x0, y0, x1, y1) that
+    /// [`PlanarTracker::update_crop`] reads; None before
+    /// [`PlanarTracker::init`].
+    pub fn next_window(&self) -> Option<[u32; 4]> {
+        if self.prev.is_empty() {
+            return None;
+        }
+        let r = aligned_rect(
+            self.next_rect(),
+            self.params.levels,
+            self.size.0,
+            self.size.1,
+        );
+        Some(r.map(|v| v as u32))
+    }
+
     /// Follows the plane into `gray` (same size as the init frame).
     pub fn update(&mut self, gray: &GrayImage) -> Result<PlanarOutput, TrackError> {
+        self.update_crop(&FrameCrop::whole(gray))
+    }
+
+    /// [`PlanarTracker::update`] on a crop of the frame, which should cover
+    /// [`PlanarTracker::next_window`] (what it leaves out is not searched).
+    pub fn update_crop(&mut self, crop: &FrameCrop) -> Result<PlanarOutput, TrackError> {
         if self.prev.is_empty() {
             return Err(TrackError::NotInitialised);
         }
-        if gray.dimensions() != self.size {
+        if (crop.frame_w, crop.frame_h) != self.size {
             return Err(TrackError::FrameSize {
-                got_w: gray.width(),
-                got_h: gray.height(),
+                got_w: crop.frame_w,
+                got_h: crop.frame_h,
                 want_w: self.size.0,
                 want_h: self.size.1,
             });
         }
-        // Only the neighbourhood of the polygon, where it was and where the
-        // motion predicts it, is built: the cost follows the runway's size.
-        let (fw, fh) = (gray.width() as f64, gray.height() as f64);
-        let b = self.bbox;
-        let box_corners = [[b[0], b[1]], [b[2], b[1]], [b[2], b[3]], [b[0], b[3]]];
-        let predicted = frame_box(&map_front(&self.motion, &box_corners), fw, fh).unwrap_or(b);
-        let cur = pyramid(gray, self.params.levels, self.window(&[b, predicted]));
+        crop.check()?;
+        // Only the neighbourhood of the polygon is built: the cost follows the
+        // runway's size.
+        let (fw, fh) = (crop.frame_w as f64, crop.frame_h as f64);
+        let cur = pyramid(crop, self.params.levels, self.next_rect());
         if self.points.is_empty() {
             return Ok(self.lose(cur, 0, 0));
         }
@@ -982,6 +1101,83 @@ mod tests {
         let small = GrayImage::new(48, 48);
         assert!(matches!(
             tr.update(&small),
+            Err(TrackError::FrameSize { .. })
+        ));
+    }
+
+    #[test]
+    fn a_crop_covering_the_next_window_tracks_as_the_whole_frame() {
+        let (w, h) = (320u32, 240u32);
+        let tex = texture(w, h, 5);
+        let quad = [
+            [120.0, 150.0],
+            [135.0, 110.0],
+            [165.0, 110.0],
+            [180.0, 150.0],
+        ];
+        let (mut whole, mut cropped) = (
+            PlanarTracker::new(PlanarParams::default()),
+            PlanarTracker::new(PlanarParams::default()),
+        );
+        let first = warp(&tex, w, h, &IDENTITY);
+        whole.init(&first, quad).unwrap();
+        let win = cropped.start_window(&quad, w, h).unwrap();
+        assert!(win[2] - win[0] < w && win[3] - win[1] < h, "{win:?}");
+        let part =
+            image::imageops::crop_imm(&first, win[0], win[1], win[2] - win[0], win[3] - win[1])
+                .to_image();
+        let crop = FrameCrop {
+            image: &part,
+            x: win[0],
+            y: win[1],
+            frame_w: w,
+            frame_h: h,
+        };
+        cropped.init_crop(&crop, quad).unwrap();
+        let step = mul(
+            &zoom(1.03, 150.0, 120.0, 0.0),
+            &[[1.0, 0.0, 1.5], [0.0, 1.0, -0.5], [0.0, 0.0, 1.0]],
+        );
+        let mut total = IDENTITY;
+        for _ in 0..6 {
+            total = mul(&step, &total);
+            let frame = warp(&tex, w, h, &inverse(&total).unwrap());
+            let a = whole.update(&frame).unwrap();
+            let win = cropped.next_window().unwrap();
+            let part =
+                image::imageops::crop_imm(&frame, win[0], win[1], win[2] - win[0], win[3] - win[1])
+                    .to_image();
+            let crop = FrameCrop {
+                image: &part,
+                x: win[0],
+                y: win[1],
+                frame_w: w,
+                frame_h: h,
+            };
+            let b = cropped.update_crop(&crop).unwrap();
+            assert!(!a.lost);
+            assert_eq!(a, b, "the crop holds everything the tracker reads");
+        }
+        // A crop that overflows the frame, or of another frame size, is an error.
+        let part = GrayImage::new(40, 40);
+        let bad = FrameCrop {
+            image: &part,
+            x: w - 20,
+            y: 0,
+            frame_w: w,
+            frame_h: h,
+        };
+        assert!(matches!(
+            cropped.update_crop(&bad),
+            Err(TrackError::BadCrop(_))
+        ));
+        let other = FrameCrop {
+            frame_w: w / 2,
+            x: 0,
+            ..bad
+        };
+        assert!(matches!(
+            cropped.update_crop(&other),
             Err(TrackError::FrameSize { .. })
         ));
     }
