@@ -9,7 +9,8 @@
 //!
 //! 1. *Light pixels*: much brighter than their neighbourhood and than the
 //!    scene as a whole. The second condition switches the detector off in
-//!    daylight, where nothing is several times brighter than the median.
+//!    daylight, where nothing is several times brighter than the median (and
+//!    it is checked first, on a subsample, so daylight costs almost nothing).
 //! 2. *The threshold bar*: the line through the most green light pixels (within
 //!    45° of the image horizontal), cut to its largest evenly filled run.
 //! 3. *The edges*: a Hough vote over where a line through the white light
@@ -152,19 +153,32 @@ fn light_pixels(img: &RgbImage, roi: Option<[f64; 4]>) -> Result<(Vec<Px>, Vec<P
     }
     let (rwu, rhu) = (rw as usize, rh as usize);
     // Brightness: the largest channel (lights saturate in one channel first).
-    let mut lum = vec![0u8; rwu * rhu];
+    let lum_at = |x: usize, y: usize| -> u8 {
+        let p = img
+            .get_pixel((x0 as usize + x) as u32, (y0 as usize + y) as u32)
+            .0;
+        p[0].max(p[1]).max(p[2])
+    };
+    // The scene's median from every 4th pixel of every 4th row first: in
+    // daylight no light can be 2.5x the median, and the rest is skipped.
     let mut hist = [0usize; 256];
-    for y in 0..rhu {
-        for x in 0..rwu {
-            let p = img
-                .get_pixel((x0 as usize + x) as u32, (y0 as usize + y) as u32)
-                .0;
-            let l = p[0].max(p[1]).max(p[2]);
-            lum[y * rwu + x] = l;
-            hist[l as usize] += 1;
+    for y in (0..rhu).step_by(4) {
+        for x in (0..rwu).step_by(4) {
+            hist[lum_at(x, y) as usize] += 1;
         }
     }
     let median = percentile(&hist, 0.5) as f32;
+    if SCENE_FACTOR * median > 255.0 {
+        return Err(format!(
+            "scene too bright for runway lights to stand out (median {median})"
+        ));
+    }
+    let mut lum = vec![0u8; rwu * rhu];
+    for y in 0..rhu {
+        for x in 0..rwu {
+            lum[y * rwu + x] = lum_at(x, y);
+        }
+    }
     // Integral image of brightness for the box background.
     let iw = rwu + 1;
     let mut integral = vec![0u64; iw * (rhu + 1)];
@@ -714,7 +728,7 @@ mod tests {
         let truth = camera(900.0, 47.0, 0.0, 5.0, 0.0);
         let img = frame(&truth, 140, false);
         let err = detect_lights(&img, None, &lens(), &model()).unwrap_err();
-        assert!(err.contains("green"), "{err}");
+        assert!(err.contains("too bright"), "{err}");
     }
 
     #[test]
