@@ -137,9 +137,49 @@ impl Level {
         }
     }
 
+    /// The bilinear weights and pixel indices of the (2·`r`+1)² samples at
+    /// (x + dx, y + dy), dx, dy in −`r`..=`r` (whole-image coordinates of this
+    /// level), into `g`; false when any falls outside the window's interior.
+    /// Each column's and each row's position is found once (as
+    /// [`Level::sample`] finds it for every sample), not per sample.
+    fn grid(&self, x: f32, y: f32, r: isize, g: &mut Grid) -> bool {
+        g.cols.clear();
+        g.rows.clear();
+        for d in -r..=r {
+            let v = x + d as f32 - self.ox as f32;
+            if v.is_nan() || v < 0.0 || v as usize + 1 >= self.w {
+                return false;
+            }
+            g.cols.push((v as usize, v - (v as usize) as f32));
+        }
+        for d in -r..=r {
+            let v = y + d as f32 - self.oy as f32;
+            if v.is_nan() || v < 0.0 || v as usize + 1 >= self.h {
+                return false;
+            }
+            g.rows.push((v as usize * self.w, v - (v as usize) as f32));
+        }
+        true
+    }
+
+    /// `buf` at the samples of `g`, row by row, into `out` (the same values
+    /// as [`Level::sample`] at each).
+    #[inline]
+    fn gather(&self, buf: &[f32], g: &Grid, out: &mut Vec<f32>) {
+        out.clear();
+        for &(ri, fy) in &g.rows {
+            let (r0, r1) = (&buf[ri..ri + self.w], &buf[ri + self.w..ri + 2 * self.w]);
+            for &(x0, fx) in &g.cols {
+                let top = r0[x0] + fx * (r0[x0 + 1] - r0[x0]);
+                let bot = r1[x0] + fx * (r1[x0 + 1] - r1[x0]);
+                out.push(top + fy * (bot - top));
+            }
+        }
+    }
+
     /// Bilinear sample of `buf` at (x, y) in whole-image coordinates of this
     /// level; None outside the window's interior.
-    #[inline]
+    #[cfg(test)]
     fn sample(&self, buf: &[f32], x: f32, y: f32) -> Option<f32> {
         let (x, y) = (x - self.ox as f32, y - self.oy as f32);
         if x.is_nan() || y.is_nan() || x < 0.0 || y < 0.0 {
@@ -156,36 +196,41 @@ impl Level {
         Some(top + fy * (bot - top))
     }
 
-    /// Half-resolution copy with a 5-tap binomial filter.
+    /// Half-resolution copy with a 5-tap binomial filter (edges repeated).
     fn down(&self) -> Level {
-        let (w2, h2) = (self.w.div_ceil(2), self.h.div_ceil(2));
-        let (w, h) = (self.w as isize, self.h as isize);
+        let (w, h) = (self.w, self.h);
+        let (w2, h2) = (w.div_ceil(2), h.div_ceil(2));
         let k = [1.0f32, 4.0, 6.0, 4.0, 1.0];
-        let at = |x: isize, y: isize| {
-            let xc = x.clamp(0, w - 1) as usize;
-            let yc = y.clamp(0, h - 1) as usize;
-            self.img[yc * self.w + xc]
-        };
         // Horizontal pass at every other column, then vertical at every other row.
-        let mut tmp = vec![0.0f32; w2 * self.h];
-        for y in 0..h {
-            for x2 in 0..w2 as isize {
-                let mut s = 0.0;
-                for (t, kv) in k.iter().enumerate() {
-                    s += kv * at(2 * x2 + t as isize - 2, y);
-                }
-                tmp[y as usize * w2 + x2 as usize] = s / 16.0;
+        let mut tmp = Vec::with_capacity(w2 * h);
+        for row in self.img.chunks_exact(w) {
+            let at = |x: isize| row[x.clamp(0, w as isize - 1) as usize];
+            for x2 in 0..w2 {
+                let c = 2 * x2;
+                let v = if c >= 2 && c + 2 < w {
+                    row[c - 2] + 4.0 * row[c - 1] + 6.0 * row[c] + 4.0 * row[c + 1] + row[c + 2]
+                } else {
+                    let c = c as isize;
+                    (-2..=2).zip(k).map(|(t, kv)| kv * at(c + t)).sum()
+                };
+                tmp.push(v / 16.0);
             }
         }
-        let mut out = vec![0.0f32; w2 * h2];
+        let mut out = Vec::with_capacity(w2 * h2);
+        let row = |y: isize| {
+            let y = y.clamp(0, h as isize - 1) as usize;
+            &tmp[y * w2..(y + 1) * w2]
+        };
         for y2 in 0..h2 as isize {
-            for x2 in 0..w2 {
-                let mut s = 0.0;
-                for (t, kv) in k.iter().enumerate() {
-                    let yy = (2 * y2 + t as isize - 2).clamp(0, h - 1) as usize;
-                    s += kv * tmp[yy * w2 + x2];
-                }
-                out[y2 as usize * w2 + x2] = s / 16.0;
+            let (r0, r1, r2, r3, r4) = (
+                row(2 * y2 - 2),
+                row(2 * y2 - 1),
+                row(2 * y2),
+                row(2 * y2 + 1),
+                row(2 * y2 + 2),
+            );
+            for x in 0..w2 {
+                out.push((r0[x] + 4.0 * r1[x] + 6.0 * r2[x] + 4.0 * r3[x] + r4[x]) / 16.0);
             }
         }
         Level::new(self.ox / 2, self.oy / 2, w2, h2, out)
@@ -293,15 +338,38 @@ fn pyramid(src: &FrameCrop, levels: usize, rect: [f64; 4]) -> Vec<Level> {
     out
 }
 
+/// Sample positions of a patch: per column the pixel and the fraction, per
+/// row the row's offset and the fraction.
+#[derive(Default)]
+struct Grid {
+    cols: Vec<(usize, f32)>,
+    rows: Vec<(usize, f32)>,
+}
+
+/// Buffers Lucas–Kanade reuses from corner to corner.
+#[derive(Default)]
+struct Scratch {
+    grid: Grid,
+    tpl: Vec<f32>,
+    gx: Vec<f32>,
+    gy: Vec<f32>,
+    cur: Vec<f32>,
+}
+
 /// Iterative Lucas–Kanade from `p` in `a` to `b`, starting at `guess` (the
 /// position in `b`, full-resolution pixels). None when the point leaves the
 /// image or the window has no texture.
+///
+/// The template and its gradients (so the 2×2 normal matrix) are sampled once
+/// per level; each iteration samples only `b`'s patch, with the weights and
+/// bounds found once per patch.
 fn lk(
     a: &[Level],
     b: &[Level],
     p: [f32; 2],
     guess: [f32; 2],
     prm: &PlanarParams,
+    s: &mut Scratch,
 ) -> Option<[f32; 2]> {
     let r = prm.half_window as isize;
     let n = a.len().min(b.len());
@@ -313,29 +381,22 @@ fn lk(
     ];
     for lvl in (0..n).rev() {
         let (la, lb) = (&a[lvl], &b[lvl]);
-        let s = 2f32.powi(lvl as i32);
-        let (px, py) = (p[0] / s, p[1] / s);
-        // The template and its gradients, sampled once per level.
-        let mut tpl = Vec::with_capacity(((2 * r + 1) * (2 * r + 1)) as usize);
+        let sc = 2f32.powi(lvl as i32);
+        let (px, py) = (p[0] / sc, p[1] / sc);
+        if !la.grid(px, py, r, &mut s.grid) {
+            return None;
+        }
+        la.gather(&la.img, &s.grid, &mut s.tpl);
+        la.gather(&la.gx, &s.grid, &mut s.gx);
+        la.gather(&la.gy, &s.grid, &mut s.gy);
         let (mut gxx, mut gxy, mut gyy) = (0.0f32, 0.0f32, 0.0f32);
-        for dy in -r..=r {
-            for dx in -r..=r {
-                let (x, y) = (px + dx as f32, py + dy as f32);
-                let (Some(i), Some(ix), Some(iy)) = (
-                    la.sample(&la.img, x, y),
-                    la.sample(&la.gx, x, y),
-                    la.sample(&la.gy, x, y),
-                ) else {
-                    return None;
-                };
-                gxx += ix * ix;
-                gxy += ix * iy;
-                gyy += iy * iy;
-                tpl.push((dx, dy, i, ix, iy));
-            }
+        for (&ix, &iy) in s.gx.iter().zip(&s.gy) {
+            gxx += ix * ix;
+            gxy += ix * iy;
+            gyy += iy * iy;
         }
         let det = gxx * gyy - gxy * gxy;
-        let area = tpl.len() as f32;
+        let area = s.tpl.len() as f32;
         // Smallest eigenvalue per pixel: a window without texture cannot be tracked.
         let tr = gxx + gyy;
         let min_eig = (tr - ((gxx - gyy).powi(2) + 4.0 * gxy * gxy).sqrt()) / 2.0 / area;
@@ -345,9 +406,12 @@ fn lk(
         d = [0.0, 0.0];
         for _ in 0..prm.iterations {
             let (cx, cy) = (px + g[0] + d[0], py + g[1] + d[1]);
+            if !lb.grid(cx, cy, r, &mut s.grid) {
+                return None;
+            }
+            lb.gather(&lb.img, &s.grid, &mut s.cur);
             let (mut bx, mut by) = (0.0f32, 0.0f32);
-            for &(dx, dy, i, ix, iy) in &tpl {
-                let j = lb.sample(&lb.img, cx + dx as f32, cy + dy as f32)?;
+            for (((&i, &j), &ix), &iy) in s.tpl.iter().zip(&s.cur).zip(&s.gx).zip(&s.gy) {
                 let e = i - j;
                 bx += e * ix;
                 by += e * iy;
@@ -406,24 +470,35 @@ fn corners(
             best = best.max(e);
         }
     }
-    // Local maxima only (3x3), which keeps the candidate list short.
+    // Local maxima (3x3) above the quality floor only, which keeps the
+    // candidate list short.
+    let floor = (best * prm.quality).max(1.0);
     let mut cand: Vec<(f32, usize, usize)> = Vec::new();
     let rh = y1 - y0;
     for y in 1..rh.saturating_sub(1) {
+        let (up, row, dn) = (
+            &eig[(y - 1) * rw..y * rw],
+            &eig[y * rw..(y + 1) * rw],
+            &eig[(y + 1) * rw..(y + 2) * rw],
+        );
         for x in 1..rw.saturating_sub(1) {
-            let e = eig[y * rw + x];
-            if e <= 0.0 {
+            let e = row[x];
+            if e.is_nan() || e < floor {
                 continue;
             }
-            let peak = (y - 1..=y + 1)
-                .all(|yy| (x - 1..=x + 1).all(|xx| (yy == y && xx == x) || eig[yy * rw + xx] < e));
+            let peak = row[x - 1] < e
+                && row[x + 1] < e
+                && up[x - 1] < e
+                && up[x] < e
+                && up[x + 1] < e
+                && dn[x - 1] < e
+                && dn[x] < e
+                && dn[x + 1] < e;
             if peak {
                 cand.push((e, x + x0, y + y0));
             }
         }
     }
-    let floor = (best * prm.quality).max(1.0);
-    cand.retain(|c| c.0 >= floor);
     cand.sort_by(|a, b| b.0.total_cmp(&a.0));
     // A coarse occupancy grid enforces the spacing.
     let md = prm.min_distance.max(1) as usize;
@@ -805,13 +880,14 @@ impl PlanarTracker {
         let prm = &self.params;
         let mut anchors = Vec::with_capacity(self.points.len());
         let mut dst = Vec::with_capacity(self.points.len());
+        let mut scratch = Scratch::default();
         for (&p, &a) in self.points.iter().zip(&self.anchors) {
             let guess = apply(&self.motion, [p[0] as f64, p[1] as f64])
                 .map_or(p, |g| [g[0] as f32, g[1] as f32]);
-            let Some(q) = lk(&self.prev, &cur, p, guess, prm) else {
+            let Some(q) = lk(&self.prev, &cur, p, guess, prm, &mut scratch) else {
                 continue;
             };
-            let Some(back) = lk(&cur, &self.prev, q, p, prm) else {
+            let Some(back) = lk(&cur, &self.prev, q, p, prm, &mut scratch) else {
                 continue;
             };
             let (ex, ey) = (back[0] - p[0], back[1] - p[1]);
