@@ -20,8 +20,9 @@ use std::path::{Path, PathBuf};
 use glidepath_io::{read_results, read_truth, scenario_info_for_dir, IoError};
 
 pub use metrics::{
-    bin_of, evaluate, iou, label_rank, percentile_nearest_rank, pose_report, summarize_labels, Bin,
-    BinReport, Counts, FinalDecision, LabelSummary, PoseReport, ScenarioReport, BINS, LOCATED_IOU,
+    bin_of, evaluate, iou, label_rank, percentile_nearest_rank, pose_report, summarize_labels,
+    summarize_weather, Bin, BinReport, Counts, FinalDecision, LabelSummary, PoseReport,
+    ScenarioReport, BINS, LOCATED_IOU,
 };
 pub use plot::plot_accuracy;
 pub use render::{frame_ranges, pct, render_json, render_markdown, render_table, EvalSummary};
@@ -64,7 +65,9 @@ pub fn evaluate_dir(dir: &Path, results: Option<&Path>) -> Result<ScenarioReport
     let default = dir.join("results.csv");
     let results = read_results(results.unwrap_or(&default))?;
     let info = scenario_info_for_dir(dir)?;
-    Ok(evaluate(&truth, &results, &scenario_name(dir), &info.label))
+    let mut report = evaluate(&truth, &results, &scenario_name(dir), &info.label);
+    report.weather = info.weather;
+    Ok(report)
 }
 
 /// The scenario directories a path stands for: itself when it holds

@@ -163,6 +163,8 @@ pub struct ScenarioReport {
     pub name: String,
     /// Its label (`clear`, `difficult`, `crosswind`, or as written).
     pub label: String,
+    /// Its weather (`scenario.json`), when given.
+    pub weather: Option<String>,
     /// Bins A–D.
     pub bins: Vec<BinReport>,
     /// All frames (including those outside every bin).
@@ -343,6 +345,7 @@ pub fn evaluate(
     ScenarioReport {
         name: name.to_string(),
         label: label.to_string(),
+        weather: None,
         bins: BINS
             .iter()
             .zip(bins.iter())
@@ -393,9 +396,28 @@ pub fn label_rank(label: &str) -> (usize, String) {
 /// Pools frames per label: a label's accuracy is its scenarios' correct
 /// frames over their frames (not the mean of per-scenario accuracies).
 pub fn summarize_labels(reports: &[ScenarioReport]) -> Vec<LabelSummary> {
+    summarize_by(reports, |r| Some(label_rank(&r.label)))
+}
+
+/// Pools frames per weather (`scenario.json`), as [`summarize_labels`] does per
+/// label; scenarios without a weather are left out. Clear weather first.
+pub fn summarize_weather(reports: &[ScenarioReport]) -> Vec<LabelSummary> {
+    summarize_by(reports, |r| {
+        let w = r.weather.as_deref()?;
+        Some((usize::from(w != "clear"), w.to_string()))
+    })
+}
+
+/// Pools frames over the scenarios sharing a key (its rank orders the groups).
+fn summarize_by(
+    reports: &[ScenarioReport],
+    key: impl Fn(&ScenarioReport) -> Option<(usize, String)>,
+) -> Vec<LabelSummary> {
     let mut groups: BTreeMap<(usize, String), Vec<&ScenarioReport>> = BTreeMap::new();
     for r in reports {
-        groups.entry(label_rank(&r.label)).or_default().push(r);
+        if let Some(k) = key(r) {
+            groups.entry(k).or_default().push(r);
+        }
     }
     groups
         .into_iter()

@@ -2,7 +2,9 @@
 
 use serde::Serialize;
 
-use crate::metrics::{summarize_labels, BinReport, LabelSummary, ScenarioReport, BINS};
+use crate::metrics::{
+    summarize_labels, summarize_weather, BinReport, LabelSummary, ScenarioReport, BINS,
+};
 use glidepath_io::Decision;
 
 /// Percentage with one decimal, or `-` when undefined.
@@ -266,6 +268,15 @@ pub fn render_table(reports: &[ScenarioReport]) -> String {
     out.push_str("\nLocated accuracy (visible frames need a box with IoU >= 0.5; frames without runway need no detection)\n\n");
     let (h, rows) = bin_label_rows(&labels, false);
     out.push_str(&text_table(&h, &rows));
+    let weather = summarize_weather(reports);
+    if weather.len() > 1 {
+        out.push_str("\nClass accuracy per distance bin and weather (scenario.json)\n\n");
+        let (h, rows) = bin_label_rows(&weather, true);
+        out.push_str(&text_table(&h, &rows));
+        out.push_str("\nLocated accuracy per distance bin and weather\n\n");
+        let (h, rows) = bin_label_rows(&weather, false);
+        out.push_str(&text_table(&h, &rows));
+    }
     out.push_str("\nPer scenario\n\n");
     let (h, rows) = scenario_rows(reports);
     out.push_str(&text_table(&h, &rows));
@@ -295,6 +306,15 @@ pub fn render_markdown(reports: &[ScenarioReport]) -> String {
     out.push_str("\n### Located accuracy (IoU ≥ 0.5)\n\n");
     let (h, rows) = bin_label_rows(&labels, false);
     out.push_str(&md_table(&h, &rows));
+    let weather = summarize_weather(reports);
+    if weather.len() > 1 {
+        out.push_str("\n### Class accuracy per distance bin and weather\n\n");
+        let (h, rows) = bin_label_rows(&weather, true);
+        out.push_str(&md_table(&h, &rows));
+        out.push_str("\n### Located accuracy (IoU ≥ 0.5) per distance bin and weather\n\n");
+        let (h, rows) = bin_label_rows(&weather, false);
+        out.push_str(&md_table(&h, &rows));
+    }
     out.push_str("\n### Per scenario\n\n");
     let (h, rows) = scenario_rows(reports);
     out.push_str(&md_table(&h, &rows));
@@ -331,6 +351,8 @@ pub fn render_markdown(reports: &[ScenarioReport]) -> String {
 pub struct EvalSummary<'a> {
     /// Table I and the located accuracy, pooled per label.
     pub labels: Vec<LabelSummary>,
+    /// The same, pooled per weather (scenarios with a weather in scenario.json).
+    pub weather: Vec<LabelSummary>,
     /// One report per scenario.
     pub scenarios: &'a [ScenarioReport],
 }
@@ -339,6 +361,7 @@ pub struct EvalSummary<'a> {
 pub fn render_json(reports: &[ScenarioReport]) -> Result<String, serde_json::Error> {
     serde_json::to_string_pretty(&EvalSummary {
         labels: summarize_labels(reports),
+        weather: summarize_weather(reports),
         scenarios: reports,
     })
 }

@@ -372,3 +372,35 @@ fn pose_errors_against_the_truth() {
         .collect();
     assert!(evaluate(&truth, &plain, "s", "clear").pose.is_none());
 }
+
+#[test]
+fn weather_pools_frames_across_labels_and_skips_scenarios_without_one() {
+    let truth: Vec<TruthRow> = (0..4)
+        .map(|f| t(f, 750.0 + 10.0 * f as f64, Some(BOX), true))
+        .collect();
+    let hits = |missed: u64| -> Vec<ResultRow> {
+        (0..4)
+            .map(|f| {
+                let b = if f < missed { None } else { Some(BOX) };
+                r(f, b, 10.0, Decision::Land)
+            })
+            .collect()
+    };
+    // Two rain scenarios with different labels, one clear, one without a weather.
+    let mut a = evaluate(&truth, &hits(1), "rain_nominal", "difficult");
+    a.weather = Some("rain".into());
+    let mut b = evaluate(&truth, &hits(3), "rain_crosswind", "crosswind");
+    b.weather = Some("rain".into());
+    let mut c = evaluate(&truth, &hits(0), "clear_nominal", "clear");
+    c.weather = Some("clear".into());
+    let d = evaluate(&truth, &hits(4), "unknown", "clear");
+    let w = summarize_weather(&[a, b, c, d]);
+    let names: Vec<&str> = w.iter().map(|s| s.label.as_str()).collect();
+    assert_eq!(names, ["clear", "rain"]);
+    assert_eq!(w[0].scenarios, 1);
+    assert!(close(w[0].bins[1].class_accuracy, 1.0));
+    // Rain pools 8 frames in bin B, 4 of them found.
+    assert_eq!(w[1].scenarios, 2);
+    assert_eq!(w[1].bins[1].counts.frames, 8);
+    assert!(close(w[1].bins[1].class_accuracy, 0.5));
+}
