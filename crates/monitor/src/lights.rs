@@ -173,12 +173,17 @@ fn light_pixels(img: &RgbImage, roi: Option<[f64; 4]>) -> Result<(Vec<Px>, Vec<P
             "scene too bright for runway lights to stand out (median {median})"
         ));
     }
+    // Then every pixel, and the median of them all.
     let mut lum = vec![0u8; rwu * rhu];
+    hist = [0usize; 256];
     for y in 0..rhu {
         for x in 0..rwu {
-            lum[y * rwu + x] = lum_at(x, y);
+            let l = lum_at(x, y);
+            lum[y * rwu + x] = l;
+            hist[l as usize] += 1;
         }
     }
+    let median = percentile(&hist, 0.5) as f32;
     // Integral image of brightness for the box background.
     let iw = rwu + 1;
     let mut integral = vec![0u64; iw * (rhu + 1)];
