@@ -698,6 +698,12 @@ impl Monitor {
             let placed = step.as_ref().and_then(|s| {
                 let (corners, bbox) = match self.plane_corners {
                     Some((q, true)) => {
+                        // The checks a detection's polygon passes hold for a
+                        // tracked one too: the far end in front of the camera
+                        // and the near end below it (a degenerate map flips it).
+                        if near_below_far(&s.h, &q, s.w_sign) != Some(true) {
+                            return None;
+                        }
                         let (_, mapped, all_in_front) = map_polygon(&s.h, &q, s.w_sign)?;
                         let bbox = visible_bbox(&mapped, w, h)?;
                         let corners =
