@@ -304,6 +304,13 @@ pub struct SiftConfig {
     /// below this many pixels get SIFT's 2× first octave, as OpenCV always does;
     /// larger ones do not (4× the work for little gain on big regions).
     pub upsample_below_px: u32,
+    /// While a track is live, a refinement's region gets the 2× first octave
+    /// only while the tracked runway box's longer side is below this many
+    /// pixels: a runway that large has keypoints enough at the native scale,
+    /// and the doubled octave is three quarters of SIFT's work (0: always as
+    /// `upsample_below_px`). Acquisition, and the whole-frame retry after a
+    /// failed refinement, keep the doubled octave.
+    pub upsample_track_below_px: u32,
     /// Keypoint budget per reference (the strongest are kept).
     pub max_reference_features: usize,
     /// Keypoint budget per frame or frame region.
@@ -348,6 +355,7 @@ impl Default for SiftConfig {
             sigma: 1.6,
             upsample_references: true,
             upsample_below_px: 800,
+            upsample_track_below_px: 200,
             max_reference_features: 1500,
             max_frame_features: 1500,
             cache: true,

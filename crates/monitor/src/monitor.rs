@@ -865,11 +865,22 @@ impl Monitor {
                 (Some((b, _)), true) => Some(grow(b, self.roi_margin(), w, h)),
                 _ => None,
             };
-            let mut result = self.detect(img, roi, sample);
-            // (A region that was the whole frame already gave its answer.)
-            if result.is_err() && roi.is_some_and(|r| r != [0.0, 0.0, w, h]) {
+            // A large tracked runway needs no doubled octave (`sift.upsample_track_below_px`).
+            let limit = self.cfg.sift.upsample_track_below_px as f64;
+            let native = roi.is_some()
+                && limit > 0.0
+                && tracked.is_some_and(|(b, _)| {
+                    // A runway cut by one side of the frame is partly out of
+                    // view, with fewer features: it keeps the doubled octave.
+                    let cut = (b[0] <= 1.0) != (b[2] >= w - 1.0);
+                    (b[2] - b[0]).max(b[3] - b[1]) >= limit && !cut
+                });
+            let mut result = self.detect(img, roi, sample, native);
+            // (A region that was the whole frame already gave its answer,
+            // unless it skipped the doubled octave.)
+            if result.is_err() && (native || roi.is_some_and(|r| r != [0.0, 0.0, w, h])) {
                 // The track may have drifted off the runway: search the whole frame.
-                result = self.detect(img, None, sample);
+                result = self.detect(img, None, sample, false);
             }
             // A detection that contradicts a live track must be well supported to
             // replace it: a few inliers clustered on one part of the runway give a
@@ -1164,8 +1175,9 @@ impl Monitor {
         img: &RgbImage,
         roi: Option<BBox>,
         sample: Option<&TelemetrySample>,
+        native: bool,
     ) -> Result<Detection, String> {
-        match self.detect_sift(img, roi, sample) {
+        match self.detect_sift(img, roi, sample, native) {
             Ok(d) => Ok(d),
             Err(why) if self.cfg.detect.lights => self
                 .detect_lights(img, roi, sample)
@@ -1206,12 +1218,13 @@ impl Monitor {
     }
 
     /// SIFT on the frame (or the region), matched against the references (and
-    /// the keyframe).
+    /// the keyframe); `native` skips the doubled first octave.
     fn detect_sift(
         &mut self,
         img: &RgbImage,
         roi: Option<BBox>,
         sample: Option<&TelemetrySample>,
+        native: bool,
     ) -> Result<Detection, String> {
         let dc = &self.cfg.detect;
         let (w, h) = img.dimensions();
@@ -1240,7 +1253,7 @@ impl Monitor {
         let factor = longer.div_ceil(limit).max(1);
         // SIFT applies `sift.normalize` itself, as it does to the references.
         let gray = gray_crop(img, x0, y0, x1, y1, factor);
-        let sift = if gray.width().max(gray.height()) < self.cfg.sift.upsample_below_px {
+        let sift = if !native && gray.width().max(gray.height()) < self.cfg.sift.upsample_below_px {
             &mut self.sift_up
         } else {
             &mut self.sift
