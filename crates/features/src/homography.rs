@@ -433,14 +433,20 @@ fn dlt(src: &[[f64; 2]], dst: &[[f64; 2]], idx: &[usize]) -> Option<M3> {
 
 /// The DLT with the dense normal matrix and the Jacobi eigen-solver (the
 /// reference the fast path is tested against).
+/// The DLT's normal matrix `AᵀA` built row by row from the two equations of
+/// each normalised correspondence (the reference for [`normal_matrix`]).
 #[cfg(test)]
-fn dlt_jacobi(src: &[[f64; 2]], dst: &[[f64; 2]], idx: &[usize]) -> Option<M3> {
-    let ts = normaliser(src, idx)?;
-    let td = normaliser(dst, idx)?;
+fn dense_normal_matrix(
+    src: &[[f64; 2]],
+    dst: &[[f64; 2]],
+    idx: &[usize],
+    ts: &M3,
+    td: &M3,
+) -> [[f64; 9]; 9] {
     let mut ata = [[0.0; 9]; 9];
     for &i in idx {
-        let p = apply(&ts, src[i]);
-        let q = apply(&td, dst[i]);
+        let p = apply(ts, src[i]);
+        let q = apply(td, dst[i]);
         let r1 = [
             p[0],
             p[1],
@@ -469,6 +475,14 @@ fn dlt_jacobi(src: &[[f64; 2]], dst: &[[f64; 2]], idx: &[usize]) -> Option<M3> {
             }
         }
     }
+    ata
+}
+
+#[cfg(test)]
+fn dlt_jacobi(src: &[[f64; 2]], dst: &[[f64; 2]], idx: &[usize]) -> Option<M3> {
+    let ts = normaliser(src, idx)?;
+    let td = normaliser(dst, idx)?;
+    let ata = dense_normal_matrix(src, dst, idx, &ts, &td);
     let e = smallest_eigvec(ata);
     let hn = [[e[0], e[1], e[2]], [e[3], e[4], e[5]], [e[6], e[7], e[8]]];
     normalise_h(mul(&inv_normaliser(&td), &mul(&hn, &ts)))
@@ -955,38 +969,7 @@ mod tests {
         let ts = normaliser(&src, &idx).unwrap();
         let td = normaliser(&dst, &idx).unwrap();
         let fast = normal_matrix(&src, &dst, &idx, &ts, &td);
-        let mut dense = [[0.0; 9]; 9];
-        for &i in &idx {
-            let p = apply(&ts, src[i]);
-            let q = apply(&td, dst[i]);
-            let r1 = [
-                p[0],
-                p[1],
-                1.0,
-                0.0,
-                0.0,
-                0.0,
-                -q[0] * p[0],
-                -q[0] * p[1],
-                -q[0],
-            ];
-            let r2 = [
-                0.0,
-                0.0,
-                0.0,
-                p[0],
-                p[1],
-                1.0,
-                -q[1] * p[0],
-                -q[1] * p[1],
-                -q[1],
-            ];
-            for a in 0..9 {
-                for b in 0..9 {
-                    dense[a][b] += r1[a] * r1[b] + r2[a] * r2[b];
-                }
-            }
-        }
+        let dense = dense_normal_matrix(&src, &dst, &idx, &ts, &td);
         for a in 0..9 {
             for b in 0..9 {
                 assert!((fast[a][b] - dense[a][b]).abs() < 1e-9 * (1.0 + dense[a][b].abs()));
