@@ -415,24 +415,33 @@ fn find_edges(lights: &[Px], bar: &Bar, n: Px, tol: f64) -> Result<[Edge; 2], St
         }
         v
     };
-    let mut peaks: Vec<(u32, usize, usize)> = Vec::new();
-    for k in 0..t_bins {
-        for j in 0..s_bins {
-            if acc[k * s_bins + j] > 0 {
-                peaks.push((score(k, j), k, j));
+    // The strongest bin (ties: the smaller lean, then the smaller crossing),
+    // then the strongest one that qualifies as the other edge: two passes
+    // over the accumulator, no list of candidates.
+    let s_of = |j: usize| s_lo + j as f64 + 0.5;
+    let best = |ok: &dyn Fn(usize, usize) -> bool| -> Option<(usize, usize)> {
+        let mut top: Option<(u32, usize, usize)> = None;
+        for k in 0..t_bins {
+            for j in 0..s_bins {
+                if acc[k * s_bins + j] == 0 || !ok(k, j) {
+                    continue;
+                }
+                let v = score(k, j);
+                if top.is_none_or(|t| v > t.0) {
+                    top = Some((v, k, j));
+                }
             }
         }
-    }
-    peaks.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
-    let s_of = |j: usize| s_lo + j as f64 + 0.5;
-    let &(_, k1, j1) = peaks.first().ok_or("no line through the edge lights")?;
+        top.map(|(_, k, j)| (k, j))
+    };
+    let (k1, j1) = best(&|_, _| true).ok_or("no line through the edge lights")?;
     let (s1, t1) = (s_of(j1), tans[k1]);
-    let second = peaks.iter().find(|&&(_, k, j)| {
+    let (k2, j2) = best(&|k, j| {
         let (s2, t2) = (s_of(j), tans[k]);
         // Converging beyond the bar: the left line leans more to the right.
         (s2 - s1).abs() >= 0.4 * len && if s2 > s1 { t1 > t2 } else { t2 > t1 }
-    });
-    let &(_, k2, j2) = second.ok_or("no second runway edge converging with the first")?;
+    })
+    .ok_or("no second runway edge converging with the first")?;
     let mut lines = [(s1, k1), (s_of(j2), k2)];
     lines.sort_by(|a, b| a.0.total_cmp(&b.0));
     // Each hypothesis as a line (point, unit direction away from the bar).
