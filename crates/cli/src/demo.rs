@@ -113,6 +113,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             tracker: None,
             telemetry: None,
             annotate,
+            log: None,
             fps: base.fps,
             quiet: false,
             web: Default::default(),

@@ -59,6 +59,10 @@ pub struct Args {
     /// Write annotated frames: a path ending in .mp4 gives a video, anything else a PNG directory.
     #[arg(long)]
     pub annotate: Option<PathBuf>,
+    /// Write the monitor's per-frame notes (why a detection was rejected, which
+    /// fallback found the runway) as CSV: frame,source,decision,reference,inliers,note.
+    #[arg(long)]
+    pub log: Option<PathBuf>,
     /// Frame rate assumed for image frames without telemetry times.
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
@@ -324,6 +328,23 @@ pub fn execute_with(
     };
 
     let mut writer = ResultWriter::create(&args.out)?;
+    let mut log = match &args.log {
+        Some(p) => {
+            let mut w = csv::Writer::from_path(p)
+                .with_context(|| format!("creating the log {}", p.display()))?;
+            w.write_record([
+                "frame",
+                "source",
+                "decision",
+                "reference",
+                "inliers",
+                "note",
+            ])
+            .with_context(|| format!("writing the log {}", p.display()))?;
+            Some((p, w))
+        }
+        None => None,
+    };
     let pb = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -373,6 +394,18 @@ pub fn execute_with(
             telemetry: sample,
         });
         writer.write(&rec.to_result_row())?;
+        if let Some((p, w)) = log.as_mut() {
+            let opt = |v: Option<usize>| v.map(|v| v.to_string()).unwrap_or_default();
+            w.write_record([
+                rec.frame.to_string(),
+                format!("{:?}", rec.source).to_lowercase(),
+                decision_name(rec.decision).to_string(),
+                opt(rec.reference),
+                opt(rec.inliers),
+                rec.note.clone().unwrap_or_default(),
+            ])
+            .with_context(|| format!("writing the log {}", p.display()))?;
+        }
         if let Some(w) = web {
             w.publish(&rec, image.as_ref());
         }
@@ -392,6 +425,10 @@ pub fn execute_with(
         pb.inc(1);
     }
     pb.finish_and_clear();
+    if let Some((p, mut w)) = log {
+        w.flush()
+            .with_context(|| format!("writing the log {}", p.display()))?;
+    }
     let wall = t_loop.elapsed().as_secs_f64();
     let annotated = match annotate {
         Some(s) => Some(s.finish()?),

@@ -21,6 +21,11 @@ pub use matching::match_descriptors;
 pub use normalize::{Clahe, Normalize};
 pub use sift::{Sift, SiftParams};
 
+/// A fingerprint of this build's SIFT and normalisation source (computed by the
+/// build script): feature caches key on it, so a cache written by a build
+/// whose features differ is never read.
+pub const SIFT_FINGERPRINT: &str = env!("GLIDEPATH_SIFT_FINGERPRINT");
+
 /// Errors of this crate.
 #[derive(Debug, thiserror::Error)]
 pub enum FeatureError {

@@ -180,6 +180,16 @@ impl Config {
             "must be > 0",
         )?;
         check(d.ransac_iters >= 10, "detect.ransac_iters", "must be >= 10")?;
+        check(
+            d.guided_radius_px > 0.0 && d.guided_radius_px <= 100.0,
+            "detect.guided_radius_px",
+            "must be in (0, 100]",
+        )?;
+        check(
+            d.guided_ratio > 0.0 && d.guided_ratio <= 1.0,
+            "detect.guided_ratio",
+            "must be in (0, 1]",
+        )?;
         check(d.roi_margin >= 0.0, "detect.roi_margin", "must be >= 0")?;
         check(
             d.max_frame_width >= 64,
@@ -469,6 +479,20 @@ pub struct DetectConfig {
     /// silent unless the lights are several times brighter than the scene
     /// (dusk, night).
     pub lights: bool,
+    /// With the plane model: grow a RANSAC pose's support by guided matching.
+    /// Every reference keypoint on the runway plane is projected into the
+    /// frame, takes the nearest descriptor among the frame keypoints within
+    /// `guided_radius_px`, if it passes `guided_ratio` against the others
+    /// there, and the pose is refitted. It recovers the correct matches that
+    /// Lowe's frame-wide ratio test loses in haze, rain and at long range.
+    pub guided: bool,
+    /// Search radius of guided matching about a projected keypoint, pixels of
+    /// the (possibly downscaled) frame (a second pass uses twice
+    /// `ransac_threshold_px`).
+    pub guided_radius_px: f64,
+    /// Guided matching's ratio test, against the second nearest descriptor
+    /// within the radius.
+    pub guided_ratio: f32,
 }
 
 impl Default for DetectConfig {
@@ -491,6 +515,9 @@ impl Default for DetectConfig {
             keyframe_max_chain: 20,
             plane_pose: true,
             lights: true,
+            guided: true,
+            guided_radius_px: 10.0,
+            guided_ratio: 0.8,
         }
     }
 }

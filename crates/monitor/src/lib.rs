@@ -23,6 +23,7 @@ use glidepath_io::{Decision, PoseEstimate, ResultRow, Source, TelemetryRow};
 pub mod config;
 pub mod decision;
 pub mod geometry;
+mod guided;
 pub mod library;
 mod lights;
 mod monitor;

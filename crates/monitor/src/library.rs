@@ -74,7 +74,8 @@ impl ReferenceLibrary {
     }
 
     /// As [`ReferenceLibrary::load`], reading and writing a feature cache in
-    /// `refs_dir/.glidepath-cache/` keyed by the file's bytes and the SIFT options
+    /// `refs_dir/.glidepath-cache/` keyed by the file's bytes, the SIFT source
+    /// ([`glidepath_features::SIFT_FINGERPRINT`]) and the SIFT options
     /// when `cache` is true (an unwritable directory just disables it).
     pub fn load_with_cache(
         refs_dir: &Path,
@@ -264,10 +265,11 @@ fn cache_key(file_hash: u64, img: &GrayImage, params: &SiftParams) -> u64 {
     let mut p = params.clone();
     p.threads = 1;
     let text = format!(
-        "v1|{file_hash:016x}|{}x{}|{p:?}|{}",
+        "v2|{file_hash:016x}|{}x{}|{p:?}|{}|{}",
         img.width(),
         img.height(),
-        env!("CARGO_PKG_VERSION")
+        env!("CARGO_PKG_VERSION"),
+        glidepath_features::SIFT_FINGERPRINT
     );
     fnv1a(text.as_bytes())
 }

@@ -15,9 +15,10 @@ use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
     near_edge_px, visible_bbox, BBox, Quad, Reject,
 };
+use crate::guided::{guided_matches, FrameGrid, GuideFrame, GuideSource};
 use crate::library::{Reference, ReferenceLibrary};
 use crate::lights::detect_lights;
-use crate::plane::{dlt, fit_plane_pose, Ground, PlanePose, PlaneRansac};
+use crate::plane::{dlt, fit_plane_pose, polish, Ground, PlanePose, PlaneRansac};
 use crate::plane_track::{plane_confidence, PlaneTrack};
 use crate::pose::PoseEstimator;
 use crate::raster::{downscale_rgb, gray_crop};
@@ -69,6 +70,10 @@ struct Detection {
     /// `references.json` index when a library reference won (None for a keyframe).
     reference: Option<usize>,
     inliers: usize,
+    /// Inliers among the ratio-test matches alone (`inliers` without guided
+    /// matching's): what the track rules weigh, since a pose extrapolated from
+    /// far-away matches gains guided support as easily as a right one.
+    strength: usize,
     matches: usize,
     /// Keyframe links since the last library detection (0 = a library reference won).
     chain: u32,
@@ -106,6 +111,10 @@ struct Fit {
     corners: Option<Quad>,
     bbox: BBox,
     inliers: usize,
+    /// Inliers among the ratio-test matches alone (before guided matching).
+    strength: usize,
+    /// With guided matching: the correspondences the pose was refitted to.
+    guided_matches: Option<usize>,
     h: M3,
     w_sign: f64,
     pose: Option<PlanePose>,
@@ -144,11 +153,35 @@ enum Target<'a> {
     Keyframe(&'a Keyframe),
 }
 
+/// The correspondences RANSAC fits the plane pose to: plane points, normalised
+/// frame points, the descriptor distance of each match, and `total`, the number
+/// of good matches (the inlier ratio is taken over all of them, also those
+/// without a plane point).
+#[derive(Clone, Copy)]
+struct Seed<'a> {
+    ground: &'a [Ground],
+    norm: &'a [[f64; 2]],
+    distance: &'a [f32],
+    total: usize,
+}
+
+/// Guided matching starts from a RANSAC pose with at least this many inliers
+/// (four fix the pose; a fifth has to agree with it).
+const GUIDED_MIN_SEED: usize = 5;
+
+/// A guided match's descriptor distance may be this many times the largest of
+/// the seed's inliers.
+const GUIDED_DISTANCE_SLACK: f32 = 1.25;
+
 /// The frame's keypoints: full-resolution pixels, and normalised image
 /// coordinates (undistorted) for the plane model.
 struct FramePoints {
     pixels: Vec<[f64; 2]>,
     normalised: Vec<Option<[f64; 2]>>,
+    descriptors: Vec<[u8; 128]>,
+    /// The pixels bucketed for guided matching (with the plane model and
+    /// `detect.guided`).
+    grid: Option<FrameGrid>,
 }
 
 /// What the plane model needs, built once per flight: the lens, the runway
@@ -898,11 +931,11 @@ impl Monitor {
             // A coasted box is a prediction, not a track: it overrules nothing.
             if let (Ok(d), Some(tb), false) = (&result, prior, coasting) {
                 let agree = iou(&tb, &d.bbox);
-                if agree < self.cfg.track.min_iou && d.inliers < override_inliers {
+                if agree < self.cfg.track.min_iou && d.strength < override_inliers {
                     self.stats.rejected += 1;
                     result = Err(format!(
-                        "detection with {} inliers disagrees with the track (IoU {agree:.2}); kept the track",
-                        d.inliers
+                        "detection with {} inliers ({} before guided matching) disagrees with the track (IoU {agree:.2}); kept the track",
+                        d.inliers, d.strength
                     ));
                 }
             }
@@ -977,7 +1010,7 @@ impl Monitor {
                     // A weak detection that agrees with a live plane track confirms
                     // it; restarting from the weaker polygon would lose precision.
                     let confirms_plane = plane_poly.is_some()
-                        && (d.inliers < self.cfg.track.planar_min_inliers || d.lights)
+                        && (d.strength < self.cfg.track.planar_min_inliers || d.lights)
                         && tracked
                             .is_some_and(|(tb, _)| iou(&tb, &d.bbox) >= self.cfg.track.min_iou);
                     if !confirms_plane {
@@ -1132,7 +1165,7 @@ impl Monitor {
         // re-centres on the runway's appearance, until a strong one arrives.
         if self.cfg.track.planar
             && self.cfg.track.tracker != TrackerChoice::None
-            && d.inliers >= self.cfg.track.planar_min_inliers
+            && d.strength >= self.cfg.track.planar_min_inliers
         {
             self.plane_track =
                 PlaneTrack::start(img, b, d.h, d.w_sign, self.cfg.track.planar_max_px);
@@ -1207,6 +1240,7 @@ impl Monitor {
             lib_index: self.last_ref.unwrap_or(0),
             reference: None,
             inliers: fit.inliers,
+            strength: fit.strength,
             matches: fit.inliers,
             chain: 0,
             h: fit.h,
@@ -1278,12 +1312,15 @@ impl Monitor {
                 ]
             })
             .collect();
+        let guided = self.plane.is_some() && dc.guided;
         let frame = FramePoints {
             normalised: match &self.plane {
                 Some(geo) => dst_all.iter().map(|&p| geo.normalised(p)).collect(),
                 None => Vec::new(),
             },
+            grid: guided.then(|| FrameGrid::new(&dst_all, dc.guided_radius_px * f)),
             pixels: dst_all,
+            descriptors: feats.descriptors,
         };
 
         // Candidate references.
@@ -1307,7 +1344,7 @@ impl Monitor {
                 let r = &self.lib.references[i];
                 (
                     i,
-                    match_descriptors(&r.features.descriptors, &feats.descriptors, dc.ratio, false),
+                    match_descriptors(&r.features.descriptors, &frame.descriptors, dc.ratio, false),
                 )
             })
             .collect();
@@ -1342,7 +1379,7 @@ impl Monitor {
         if let (None, Some(kf)) = (&found, &self.keyframe) {
             if kf.chain < dc.keyframe_max_chain {
                 let matches =
-                    match_descriptors(&kf.descriptors, &feats.descriptors, dc.ratio, false);
+                    match_descriptors(&kf.descriptors, &frame.descriptors, dc.ratio, false);
                 if matches.len() >= dc.min_matches {
                     match self.try_target(Target::Keyframe(kf), &matches, &frame, f, w, h, sample) {
                         Ok(d) => found = Some(d),
@@ -1357,7 +1394,7 @@ impl Monitor {
         match found {
             Some(mut d) => {
                 if self.cfg.detect.keyframe_max_chain > 0 {
-                    d.frame_features = Some((frame.pixels, feats.descriptors));
+                    d.frame_features = Some((frame.pixels, frame.descriptors));
                 }
                 Ok(d)
             }
@@ -1479,6 +1516,8 @@ impl Monitor {
             corners: quad,
             bbox,
             inliers: inl,
+            strength: inl,
+            guided_matches: None,
             h: total,
             w_sign: total_sign,
             pose: None,
@@ -1513,16 +1552,41 @@ impl Monitor {
         };
         let fit = match (&self.plane, ground) {
             (Some(geo), Some(ground)) => {
-                let (mut g, mut n) = (Vec::new(), Vec::new());
+                let (mut g, mut n, mut dist) = (Vec::new(), Vec::new(), Vec::new());
                 for m in matches {
                     if let (Some(Some(a)), Some(Some(b))) =
                         (ground.get(m.query), frame.normalised.get(m.train))
                     {
                         g.push(*a);
                         n.push(*b);
+                        dist.push(m.distance);
                     }
                 }
-                self.fit_pose(geo, &g, &n, matches.len(), factor, w, h, sample)?
+                let descriptors = match target {
+                    Target::Library(li) => &self.lib.references[li].features.descriptors,
+                    Target::Keyframe(kf) => &kf.descriptors,
+                };
+                let guide = frame.grid.as_ref().map(|grid| {
+                    (
+                        GuideSource {
+                            ground,
+                            descriptors,
+                        },
+                        GuideFrame {
+                            pixels: &frame.pixels,
+                            normalised: &frame.normalised,
+                            descriptors: &frame.descriptors,
+                            grid,
+                        },
+                    )
+                });
+                let seed = Seed {
+                    ground: &g,
+                    norm: &n,
+                    distance: &dist,
+                    total: matches.len(),
+                };
+                self.fit_pose(geo, seed, guide, factor, w, h, sample)?
             }
             _ => {
                 let src: Vec<[f64; 2]> = match target {
@@ -1552,7 +1616,8 @@ impl Monitor {
             lib_index,
             reference,
             inliers: fit.inliers,
-            matches: matches.len(),
+            strength: fit.strength,
+            matches: fit.guided_matches.unwrap_or(0).max(matches.len()),
             chain,
             h: fit.h,
             w_sign: fit.w_sign,
@@ -1563,16 +1628,15 @@ impl Monitor {
     }
 
     /// The plane model: the camera pose fitted to ground-point ↔ image-point
-    /// matches (see [`crate::plane`]), and the runway rectangle of runway.json
-    /// projected through it. `total` is the number of good matches (the inlier
-    /// ratio is taken over all of them, also those without a ground point).
+    /// matches (see [`crate::plane`]), grown by guided matching (see
+    /// [`crate::guided`]) when `guide` is given, and the runway rectangle of
+    /// runway.json projected through it.
     #[allow(clippy::too_many_arguments)]
     fn fit_pose(
         &self,
         geo: &PlaneGeometry,
-        ground: &[Ground],
-        norm: &[[f64; 2]],
-        total: usize,
+        seed: Seed<'_>,
+        guide: Option<(GuideSource<'_>, GuideFrame<'_>)>,
         factor: f64,
         w: u32,
         h: u32,
@@ -1586,7 +1650,44 @@ impl Monitor {
             confidence: 0.995,
             seed: 0x6c69_6465,
         };
-        let fit = fit_plane_pose(ground, norm, &params).map_err(|e| e.to_string())?;
+        let total = seed.total;
+        let mut fit = fit_plane_pose(seed.ground, seed.norm, &params).map_err(|e| e.to_string())?;
+        let strength = fit.count;
+        let mut guided_total = None;
+        if let Some((src, frame)) = guide.filter(|_| fit.count >= GUIDED_MIN_SEED) {
+            // The seed's inliers say how far apart correct descriptors are in
+            // this frame's light and weather.
+            let max_d = fit
+                .inliers
+                .iter()
+                .zip(seed.distance)
+                .filter(|(&b, _)| b)
+                .map(|(_, &d)| d)
+                .fold(0.0f32, f32::max)
+                * GUIDED_DISTANCE_SLACK;
+            let radii = [
+                dc.guided_radius_px * factor,
+                2.0 * dc.ransac_threshold_px * factor,
+            ];
+            for radius in radii {
+                let (g, n) = guided_matches(
+                    &fit.pose,
+                    lens,
+                    &src,
+                    &frame,
+                    radius,
+                    dc.guided_ratio,
+                    max_d,
+                );
+                match polish(fit.pose, &g, &n, params.threshold) {
+                    Ok(f) if f.count > fit.count => {
+                        fit = f;
+                        guided_total = Some(g.len());
+                    }
+                    _ => break,
+                }
+            }
+        }
         let inl = fit.count;
         if inl < dc.min_inliers {
             return Err(format!("{inl} inliers (< {})", dc.min_inliers));
@@ -1594,7 +1695,10 @@ impl Monitor {
         if (inl as f64) < dc.min_inlier_ratio * total as f64 {
             return Err(format!("{inl} of {total} matches are inliers"));
         }
-        self.fit_from_pose(geo, fit.pose, inl, w, h, sample)
+        let mut out = self.fit_from_pose(geo, fit.pose, inl, w, h, sample)?;
+        out.strength = strength;
+        out.guided_matches = guided_total;
+        Ok(out)
     }
 
     /// The runway rectangle of runway.json projected through a camera pose over
@@ -1670,6 +1774,8 @@ impl Monitor {
             corners: quad,
             bbox,
             inliers: inl,
+            strength: inl,
+            guided_matches: None,
             h: compose(&k, &hn),
             w_sign: 1.0,
             pose: Some(pose),

@@ -408,9 +408,26 @@ pub(crate) fn fit_plane_pose(
             }
         }
     }
-    let Some((_, _, mut pose)) = best else {
+    let Some((_, _, pose)) = best else {
         return Err(PlaneError::NoPose);
     };
+    polish(pose, ground, norm, params.threshold)
+}
+
+/// Refines `pose` on the correspondences within `threshold` (normalised units)
+/// of it, re-collects them and refines again (three rounds at most, stopping
+/// when the inlier set no longer grows), as [`fit_plane_pose`] ends.
+///
+/// Errors when the refined camera is below the plane.
+pub(crate) fn polish(
+    mut pose: PlanePose,
+    ground: &[Ground],
+    norm: &[[f64; 2]],
+    threshold: f64,
+) -> Result<PlaneFit, PlaneError> {
+    let n = ground.len().min(norm.len());
+    let (ground, norm) = (&ground[..n], &norm[..n]);
+    let t2 = threshold * threshold;
     // Refine on the inliers, re-collect them, refine again.
     let mut inl = inliers_of(&pose, ground, norm, t2);
     for _ in 0..3 {
