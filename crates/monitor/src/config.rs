@@ -516,7 +516,7 @@ impl Default for DetectConfig {
             plane_pose: true,
             lights: true,
             guided: true,
-            guided_radius_px: 10.0,
+            guided_radius_px: 20.0,
             guided_ratio: 0.8,
         }
     }
