@@ -1,0 +1,97 @@
+//! `glidepath run` through the binary: the results file and the per-frame log.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use glidepath_testkit::workspace_root;
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gp-run-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn the_log_has_one_row_per_frame_with_the_monitor_s_notes() {
+    let dir = out_dir("log");
+    let scenario = workspace_root().join("examples/tiny_clear");
+    let out = Command::new(env!("CARGO_BIN_EXE_glidepath"))
+        .arg("run")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(dir.join("results.csv"))
+        .arg("--log")
+        .arg(dir.join("notes.csv"))
+        .args(["--quiet", "--threads", "1"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut results = csv::Reader::from_path(dir.join("results.csv")).unwrap();
+    let head = results.headers().unwrap().clone();
+    let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+    let (source, decision, reference) = (col("source"), col("decision"), col("reference"));
+    let results: Vec<csv::StringRecord> = results.records().map(|r| r.unwrap()).collect();
+    let mut log = csv::Reader::from_path(dir.join("notes.csv")).unwrap();
+    assert_eq!(
+        log.headers().unwrap().iter().collect::<Vec<_>>(),
+        [
+            "frame",
+            "source",
+            "decision",
+            "reference",
+            "inliers",
+            "note"
+        ]
+    );
+    let log: Vec<csv::StringRecord> = log.records().map(|r| r.unwrap()).collect();
+    assert_eq!(log.len(), results.len());
+    assert!(!log.is_empty());
+    let mut detections = 0;
+    for (l, r) in log.iter().zip(&results) {
+        // Same frame, same source and decision as the results row.
+        assert_eq!(&l[0], &r[0]);
+        assert_eq!(&l[1], &r[source], "frame {}", &l[0]);
+        assert_eq!(&l[2], &r[decision], "frame {}", &l[0]);
+        let want_ref = if &r[reference] == "-1" {
+            ""
+        } else {
+            &r[reference]
+        };
+        assert_eq!(&l[3], want_ref, "frame {}", &l[0]);
+        assert!(["none", "detect", "track"].contains(&&l[1]), "{:?}", &l[1]);
+        if &l[1] == "detect" {
+            detections += 1;
+            assert!(l[4].parse::<usize>().unwrap() >= 8, "inliers {:?}", &l[4]);
+        }
+        if &l[1] == "none" {
+            // A frame without a runway says why.
+            assert!(!l[5].is_empty(), "frame {} has no note", &l[0]);
+        }
+    }
+    assert!(detections > 0);
+}
+
+#[test]
+fn an_unwritable_log_is_an_error_naming_it() {
+    let dir = out_dir("bad-log");
+    let bad = dir.join("no/such/dir/notes.csv");
+    let out = Command::new(env!("CARGO_BIN_EXE_glidepath"))
+        .arg("run")
+        .arg(workspace_root().join("examples/tiny_clear"))
+        .arg("--out")
+        .arg(dir.join("results.csv"))
+        .arg("--log")
+        .arg(&bad)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no/such/dir/notes.csv"), "{err}");
+}
