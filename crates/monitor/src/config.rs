@@ -483,8 +483,10 @@ pub struct DetectConfig {
     /// Every reference keypoint on the runway plane is projected into the
     /// frame, takes the nearest descriptor among the frame keypoints within
     /// `guided_radius_px`, if it passes `guided_ratio` against the others
-    /// there, and the pose is refitted. It recovers the correct matches that
-    /// Lowe's frame-wide ratio test loses in haze, rain and at long range.
+    /// there, and the pose is refitted. It recovers correct matches that
+    /// Lowe's frame-wide ratio test loses in rain and at long range, but off by
+    /// default: the weak detections it rescues were not told apart from chance
+    /// by a test with another airfield's references (docs/monitor.md).
     pub guided: bool,
     /// Search radius of guided matching about a projected keypoint, pixels of
     /// the (possibly downscaled) frame (a second pass uses twice
@@ -515,7 +517,7 @@ impl Default for DetectConfig {
             keyframe_max_chain: 20,
             plane_pose: true,
             lights: true,
-            guided: true,
+            guided: false,
             guided_radius_px: 20.0,
             guided_ratio: 0.8,
         }

@@ -136,21 +136,35 @@ fn dist2(a: &[u8; 128], b: &[u8; 128]) -> u32 {
         .sum()
 }
 
+/// How far guided matching looks about a projected keypoint, pixels.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Radii {
+    /// A match must lie within this of the projection.
+    pub accept_px: f64,
+    /// ...and be nearer in descriptor than `ratio` times every other frame
+    /// keypoint within this (at least `accept_px`): the pose's uncertainty, so
+    /// that a narrow acceptance radius does not leave a keypoint without rivals.
+    pub compete_px: f64,
+}
+
 /// The correspondences (plane point, normalised frame point) that `pose`
 /// guides: every source keypoint on the plane projected to pixels within the
-/// frame grid takes its nearest frame descriptor within `radius_px`, if that
-/// is below `max_distance` and below `ratio` times the second nearest there;
-/// each frame keypoint goes to the source keypoint nearest to it in descriptor.
+/// frame grid takes its nearest frame descriptor within `radii.compete_px`, if
+/// that one lies within `radii.accept_px`, is below `max_distance` and below
+/// `ratio` times the second nearest; each frame keypoint goes to the source
+/// keypoint nearest to it in descriptor.
 pub(crate) fn guided_matches(
     pose: &PlanePose,
     lens: &Lens,
     src: &GuideSource<'_>,
     frame: &GuideFrame<'_>,
-    radius_px: f64,
+    radii: Radii,
     ratio: f32,
     max_distance: f32,
 ) -> (Vec<Ground>, Vec<[f64; 2]>) {
+    let radius_px = radii.compete_px.max(radii.accept_px);
     let r2 = radius_px * radius_px;
+    let accept2 = radii.accept_px * radii.accept_px;
     let max_d2 = (max_distance as f64).powi(2);
     let ratio2 = (ratio as f64).powi(2);
     // (distance², source, frame)
@@ -174,6 +188,10 @@ pub(crate) fn guided_matches(
             }
         });
         if best.1 == usize::MAX || f64::from(best.0) > max_d2 {
+            continue;
+        }
+        let q = frame.pixels[best.1];
+        if (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) > accept2 {
             continue;
         }
         if second != u32::MAX && f64::from(best.0) >= ratio2 * f64::from(second) {
@@ -232,6 +250,13 @@ mod tests {
         grid.around([1e12, 1e12], 5.0, |_| n += 1);
         assert_eq!(n, 0);
         let _ = FrameGrid::new(&[[f64::NAN, -1.0]], f64::NAN);
+    }
+
+    fn radii(r: f64) -> Radii {
+        Radii {
+            accept_px: r,
+            compete_px: r,
+        }
     }
 
     fn descriptor(seed: u32) -> [u8; 128] {
@@ -299,7 +324,7 @@ mod tests {
         // The hypothesis: the true pose moved a little (about 2 px in the image).
         let mut hyp = truth;
         hyp.t[0] += 0.2;
-        let (g, n) = guided_matches(&hyp, &lens, &src, &frame, 8.0, 0.8, 200.0);
+        let (g, n) = guided_matches(&hyp, &lens, &src, &frame, radii(8.0), 0.8, 200.0);
         let visible = ground[..60]
             .iter()
             .filter(|g| {
@@ -318,7 +343,7 @@ mod tests {
         // A hypothesis far off (the camera 60 m to the side) finds almost none.
         let mut wrong = truth;
         wrong.t[0] += 60.0;
-        let (g, _) = guided_matches(&wrong, &lens, &src, &frame, 8.0, 0.8, 200.0);
+        let (g, _) = guided_matches(&wrong, &lens, &src, &frame, radii(8.0), 0.8, 200.0);
         assert!(g.len() <= 2, "{} matches from a wrong pose", g.len());
     }
 }

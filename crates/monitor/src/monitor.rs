@@ -15,7 +15,7 @@ use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
     near_edge_px, visible_bbox, BBox, Quad, Reject,
 };
-use crate::guided::{guided_matches, FrameGrid, GuideFrame, GuideSource};
+use crate::guided::{guided_matches, FrameGrid, GuideFrame, GuideSource, Radii};
 use crate::library::{Reference, ReferenceLibrary};
 use crate::lights::detect_lights;
 use crate::plane::{dlt, fit_plane_pose, polish, Ground, PlanePose, PlaneRansac};
@@ -168,6 +168,10 @@ struct Seed<'a> {
 /// Guided matching starts from a RANSAC pose with at least this many inliers
 /// (four fix the pose; a fifth has to agree with it).
 const GUIDED_MIN_SEED: usize = 5;
+
+/// A seed with fewer than `detect.min_inliers` inliers is rescued only if
+/// guided matching adds at least this many.
+const GUIDED_MIN_GAIN: usize = 4;
 
 /// A guided match's descriptor distance may be this many times the largest of
 /// the seed's inliers.
@@ -1665,20 +1669,22 @@ impl Monitor {
                 .map(|(_, &d)| d)
                 .fold(0.0f32, f32::max)
                 * GUIDED_DISTANCE_SLACK;
-            let radii = [
-                dc.guided_radius_px * factor,
-                2.0 * dc.ransac_threshold_px * factor,
+            // A wide pass about the seed's pose, then a narrow one about the
+            // refitted pose, whose rivals are still those of the wide radius.
+            let wide = dc.guided_radius_px * factor;
+            let passes = [
+                Radii {
+                    accept_px: wide,
+                    compete_px: wide,
+                },
+                Radii {
+                    accept_px: 2.0 * dc.ransac_threshold_px * factor,
+                    compete_px: wide,
+                },
             ];
-            for radius in radii {
-                let (g, n) = guided_matches(
-                    &fit.pose,
-                    lens,
-                    &src,
-                    &frame,
-                    radius,
-                    dc.guided_ratio,
-                    max_d,
-                );
+            for radii in passes {
+                let (g, n) =
+                    guided_matches(&fit.pose, lens, &src, &frame, radii, dc.guided_ratio, max_d);
                 match polish(fit.pose, &g, &n, params.threshold) {
                     Ok(f) if f.count > fit.count => {
                         fit = f;
@@ -1691,6 +1697,16 @@ impl Monitor {
         let inl = fit.count;
         if inl < dc.min_inliers {
             return Err(format!("{inl} inliers (< {})", dc.min_inliers));
+        }
+        // A seed too weak on its own is rescued only if guided matching adds
+        // `GUIDED_MIN_GAIN` inliers: a wrong pose gains a few by chance
+        // (measured: a 7-inlier pose from another airfield's references grew
+        // to 9 and was accepted without this rule).
+        if strength < dc.min_inliers && inl < strength + GUIDED_MIN_GAIN {
+            return Err(format!(
+                "{strength} inliers (< {}); guided matching found only {inl}",
+                dc.min_inliers
+            ));
         }
         if (inl as f64) < dc.min_inlier_ratio * total as f64 {
             return Err(format!("{inl} of {total} matches are inliers"));
