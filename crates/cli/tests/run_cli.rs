@@ -95,3 +95,79 @@ fn an_unwritable_log_is_an_error_naming_it() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no/such/dir/notes.csv"), "{err}");
 }
+
+fn sim(dir: &std::path::Path, seed: u64, scene_seed: u64) {
+    let out = Command::new(env!("CARGO_BIN_EXE_glidepath"))
+        .arg("sim")
+        .arg(dir)
+        .args(["--seed", &seed.to_string()])
+        .args(["--scene-seed", &scene_seed.to_string()])
+        .args([
+            "--frames", "100", "--fps", "5", "--size", "640x360", "--refs",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// An approach flown with another airfield's references: no frame may report a
+/// runway, with the default settings or with guided matching on (which, before
+/// a seed below `min_inliers` had to gain 4 inliers, accepted one here at frame
+/// 68 and tracked it for 22 frames).
+#[test]
+fn another_airfield_s_references_find_no_runway() {
+    let dir = out_dir("wrong-refs");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    sim(&a, 11, 21);
+    sim(&b, 12, 22);
+    std::fs::remove_dir_all(a.join("refs")).unwrap();
+    std::fs::create_dir_all(a.join("refs")).unwrap();
+    for e in std::fs::read_dir(b.join("refs")).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, a.join("refs").join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let guided = dir.join("guided.toml");
+    std::fs::write(&guided, "[detect]\nguided = true\n").unwrap();
+    for config in [None, Some(&guided)] {
+        let results = dir.join("results.csv");
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_glidepath"));
+        cmd.arg("run")
+            .arg(&a)
+            .arg("--out")
+            .arg(&results)
+            .args(["--quiet", "--threads", "1"]);
+        if let Some(c) = config {
+            cmd.arg("--config").arg(c);
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let mut r = csv::Reader::from_path(&results).unwrap();
+        let detected = r
+            .headers()
+            .unwrap()
+            .iter()
+            .position(|h| h == "detected")
+            .unwrap();
+        let found: Vec<String> = r
+            .records()
+            .map(|x| x.unwrap())
+            .filter(|x| &x[detected] == "1")
+            .map(|x| x[0].to_string())
+            .collect();
+        assert!(
+            found.is_empty(),
+            "config {config:?}: a runway reported on frames {found:?}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
