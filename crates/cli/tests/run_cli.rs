@@ -13,24 +13,33 @@ fn out_dir(name: &str) -> PathBuf {
     d
 }
 
-#[test]
-fn the_log_has_one_row_per_frame_with_the_monitor_s_notes() {
-    let dir = out_dir("log");
-    let scenario = workspace_root().join("examples/tiny_clear");
-    let out = Command::new(env!("CARGO_BIN_EXE_glidepath"))
-        .arg("run")
-        .arg(&scenario)
-        .arg("--out")
-        .arg(dir.join("results.csv"))
-        .arg("--log")
-        .arg(dir.join("notes.csv"))
-        .args(["--quiet", "--threads", "1"])
-        .output()
-        .unwrap();
+fn glidepath() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_glidepath"))
+}
+
+/// Runs `cmd`, which must succeed (its stderr is the failure message).
+fn run_ok(cmd: &mut Command) {
+    let out = cmd.output().unwrap();
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn the_log_has_one_row_per_frame_with_the_monitor_s_notes() {
+    let dir = out_dir("log");
+    let scenario = workspace_root().join("examples/tiny_clear");
+    run_ok(
+        glidepath()
+            .arg("run")
+            .arg(&scenario)
+            .arg("--out")
+            .arg(dir.join("results.csv"))
+            .arg("--log")
+            .arg(dir.join("notes.csv"))
+            .args(["--quiet", "--threads", "1"]),
     );
     let mut results = csv::Reader::from_path(dir.join("results.csv")).unwrap();
     let head = results.headers().unwrap().clone();
@@ -81,7 +90,7 @@ fn the_log_has_one_row_per_frame_with_the_monitor_s_notes() {
 fn an_unwritable_log_is_an_error_naming_it() {
     let dir = out_dir("bad-log");
     let bad = dir.join("no/such/dir/notes.csv");
-    let out = Command::new(env!("CARGO_BIN_EXE_glidepath"))
+    let out = glidepath()
         .arg("run")
         .arg(workspace_root().join("examples/tiny_clear"))
         .arg("--out")
@@ -97,20 +106,15 @@ fn an_unwritable_log_is_an_error_naming_it() {
 }
 
 fn sim(dir: &std::path::Path, seed: u64, scene_seed: u64) {
-    let out = Command::new(env!("CARGO_BIN_EXE_glidepath"))
-        .arg("sim")
-        .arg(dir)
-        .args(["--seed", &seed.to_string()])
-        .args(["--scene-seed", &scene_seed.to_string()])
-        .args([
-            "--frames", "100", "--fps", "5", "--size", "640x360", "--refs",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        glidepath()
+            .arg("sim")
+            .arg(dir)
+            .args(["--seed", &seed.to_string()])
+            .args(["--scene-seed", &scene_seed.to_string()])
+            .args([
+                "--frames", "100", "--fps", "5", "--size", "640x360", "--refs",
+            ]),
     );
 }
 
@@ -136,7 +140,7 @@ fn another_airfield_s_references_find_no_runway() {
     std::fs::write(&guided, "[detect]\nguided = true\n").unwrap();
     for config in [None, Some(&guided)] {
         let results = dir.join("results.csv");
-        let mut cmd = Command::new(env!("CARGO_BIN_EXE_glidepath"));
+        let mut cmd = glidepath();
         cmd.arg("run")
             .arg(&a)
             .arg("--out")
@@ -145,12 +149,7 @@ fn another_airfield_s_references_find_no_runway() {
         if let Some(c) = config {
             cmd.arg("--config").arg(c);
         }
-        let out = cmd.output().unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        run_ok(&mut cmd);
         let mut r = csv::Reader::from_path(&results).unwrap();
         let detected = r
             .headers()

@@ -431,8 +431,6 @@ fn dlt(src: &[[f64; 2]], dst: &[[f64; 2]], idx: &[usize]) -> Option<M3> {
     normalise_h(mul(&inv_normaliser(&td), &mul(&hn, &ts)))
 }
 
-/// The DLT with the dense normal matrix and the Jacobi eigen-solver (the
-/// reference the fast path is tested against).
 /// The DLT's normal matrix `AᵀA` built row by row from the two equations of
 /// each normalised correspondence (the reference for [`normal_matrix`]).
 #[cfg(test)]
