@@ -139,6 +139,8 @@ struct Keyframe {
     lib_index: usize,
     chain: u32,
     time_s: f64,
+    /// The library detection its chain starts from: its strength and time.
+    root: (usize, f64),
     /// With the plane model: the keyframe's keypoints on the runway plane (from
     /// its own pose; `None` for rays that miss the ground).
     ground: Option<Vec<Option<Ground>>>,
@@ -313,6 +315,9 @@ pub struct Monitor {
     /// Coasting on the plane track's last image motion after the runway left
     /// through a side of the frame (see [`Coast`]).
     coast: Option<Coast>,
+    /// The detection refused on the previous detection attempt for disagreeing
+    /// with the track, and the track's box then (see [`corroborates`]).
+    refused: Option<(BBox, BBox)>,
     /// Last reported box and polygon (full-resolution pixels).
     last_box: Option<BBox>,
     last_corners: Option<Quad>,
@@ -422,6 +427,7 @@ impl Monitor {
             plane_last: None,
             plane_motion: None,
             coast: None,
+            refused: None,
             last_box: None,
             last_corners: None,
             det_box: None,
@@ -460,6 +466,7 @@ impl Monitor {
         self.plane_last = None;
         self.plane_motion = None;
         self.coast = None;
+        self.refused = None;
         self.last_box = None;
         self.last_corners = None;
         self.det_box = None;
@@ -933,14 +940,30 @@ impl Monitor {
                 self.cfg.track.override_inliers
             };
             // A coasted box is a prediction, not a track: it overrules nothing.
+            // Two detection attempts in a row that disagree with the track but
+            // agree with each other overrule it: a chance outline seldom repeats,
+            // a drifted track keeps disagreeing with the runway.
+            let refused_before = self.refused.take();
             if let (Ok(d), Some(tb), false) = (&result, prior, coasting) {
                 let agree = iou(&tb, &d.bbox);
                 if agree < self.cfg.track.min_iou && d.strength < override_inliers {
-                    self.stats.rejected += 1;
-                    result = Err(format!(
-                        "detection with {} inliers ({} before guided matching) disagrees with the track (IoU {agree:.2}); kept the track",
-                        d.inliers, d.strength
-                    ));
+                    let min_iou = self.cfg.track.min_iou;
+                    match refused_before {
+                        Some(before) if corroborates(before, (d.bbox, tb), min_iou) => {
+                            rec.note = Some(format!(
+                                "detection with {} inliers disagrees with the track (IoU {agree:.2}) as the previous one did, and agrees with it; replaced the track",
+                                d.inliers
+                            ));
+                        }
+                        _ => {
+                            self.stats.rejected += 1;
+                            self.refused = Some((d.bbox, tb));
+                            result = Err(format!(
+                                "detection with {} inliers ({} before guided matching) disagrees with the track (IoU {agree:.2}); kept the track",
+                                d.inliers, d.strength
+                            ));
+                        }
+                    }
                 }
             }
             match result {
@@ -950,7 +973,22 @@ impl Monitor {
                         self.stats.keyframe_detections += 1;
                     }
                     self.frame_pose = d.pose;
-                    if let Some((points, descriptors)) = d.frame_features.take() {
+                    // A keyframe's pose error passes to every detection chained
+                    // from it, so a library detection weaker than the one the
+                    // keyframe's chain started from replaces it only once that
+                    // start is older than the track's age limit.
+                    let root = match (&self.keyframe, d.chain) {
+                        (Some(kf), c) if c > 0 => kf.root,
+                        _ => (d.strength, time_s),
+                    };
+                    let replace = self.keyframe.as_ref().is_none_or(|kf| {
+                        d.chain > 0
+                            || d.strength >= kf.root.0
+                            || time_s - kf.root.1 > max_age
+                            || kf.chain >= self.cfg.detect.keyframe_max_chain
+                    });
+                    if let (true, Some((points, descriptors))) = (replace, d.frame_features.take())
+                    {
                         // With the plane model the keyframe's keypoints go on the
                         // ground through its own pose.
                         let ground = match (&self.plane, d.pose) {
@@ -976,13 +1014,14 @@ impl Monitor {
                             lib_index: d.lib_index,
                             chain: d.chain,
                             time_s,
+                            root,
                             ground,
                         });
                     }
                     if let Some((tb, _)) = tracked {
                         if iou(&tb, &d.bbox) < self.cfg.track.min_iou {
                             self.stats.disagreements += 1;
-                            rec.note = Some(format!(
+                            rec.note.get_or_insert(format!(
                                 "tracked box disagreed with detection (IoU {:.2}); tracker restarted",
                                 iou(&tb, &d.bbox)
                             ));
@@ -1936,6 +1975,25 @@ fn clip_polygon(poly: &[[f64; 2]], f: impl Fn([f64; 2]) -> f64) -> Vec<[f64; 2]>
 /// tracker's template is the runway as it looked at the last detection; once
 /// the runway has grown (or shrunk) by this much the template is stale and
 /// detection should run before the scheduled refinement.
+/// Whether a detection refused for disagreeing with the track (`now`: its box
+/// and the track's box) confirms the one refused on the attempt before
+/// (`before`): the earlier box, moved along with the track since, overlaps the
+/// new one by at least `min_iou`.
+fn corroborates(before: (BBox, BBox), now: (BBox, BBox), min_iou: f64) -> bool {
+    let ((b0, t0), (b1, t1)) = (before, now);
+    let shift = [
+        (t1[0] + t1[2] - t0[0] - t0[2]) / 2.0,
+        (t1[1] + t1[3] - t0[1] - t0[3]) / 2.0,
+    ];
+    let moved = [
+        b0[0] + shift[0],
+        b0[1] + shift[1],
+        b0[2] + shift[0],
+        b0[3] + shift[1],
+    ];
+    iou(&moved, &b1) >= min_iou
+}
+
 fn scale_changed(a: &BBox, b: &BBox, limit: f64) -> bool {
     if limit <= 1.0 {
         return false;
@@ -2130,6 +2188,22 @@ mod tests {
         // Sides and near (bottom) edge move out from the focus; the far (top) edge stays.
         assert_eq!(e, [120.0, 100.0, 160.0, 150.0]);
         assert_eq!(expand_about(&b, [0.0, 0.0], f64::NAN), b);
+    }
+
+    #[test]
+    fn refused_detections_corroborate_in_the_frame_of_the_track() {
+        let track0 = [100.0, 100.0, 140.0, 140.0];
+        let det0 = [200.0, 100.0, 240.0, 140.0];
+        // The same runway a frame later, the whole view having moved 15 px
+        // right (track and detection alike): they agree.
+        let track1 = [115.0, 100.0, 155.0, 140.0];
+        let det1 = [215.0, 101.0, 255.0, 141.0];
+        assert!(corroborates((det0, track0), (det1, track1), 0.5));
+        // Without the track's motion taken out, 15 px on a 40 px box is too far.
+        assert!(!corroborates((det0, track0), (det1, track0), 0.5));
+        // A detection somewhere else entirely does not confirm the first.
+        let elsewhere = [20.0, 200.0, 60.0, 240.0];
+        assert!(!corroborates((det0, track0), (elsewhere, track1), 0.5));
     }
 
     #[test]

@@ -343,3 +343,62 @@ fn a_runway_leaving_through_the_side_is_followed_out_and_then_never_reported() {
         .count();
     assert!(followed >= 18, "followed on {followed} frames");
 }
+
+#[test]
+fn a_track_left_behind_by_a_jump_gives_way_to_two_agreeing_detections() {
+    // The scene jumps 120 px sideways at frame 10 (a gust yaws the camera)
+    // while the box tracker stays where the runway was. No single detection
+    // may overrule the track here (`override_inliers` out of reach), but two
+    // detection attempts in a row that disagree with the track and agree with
+    // each other replace it, long before the track's age limit would drop it.
+    let mut cfg = Config::default();
+    cfg.track.planar = false;
+    cfg.track.override_inliers = usize::MAX;
+    let r = reference();
+    let lib = library(&r, &cfg);
+    let max_age_frames = (cfg.track.max_age_s * 10.0) as u64;
+    let mut m = Monitor::new(cfg, lib, camera(), None).unwrap();
+    let bg = background(11);
+    let mut recovered = None;
+    for i in 0..30u64 {
+        let cx = if i < 10 { 105.0 } else { 215.0 };
+        let (frame, truth) = compose(&bg, &r, 0.9, cx, H as f64 / 2.0 + 10.0, 0.2);
+        let rec = m.step(FrameInput {
+            index: i,
+            time_s: i as f64 / 10.0,
+            image: Some(&frame),
+            telemetry: None,
+        });
+        if std::env::var_os("GLIDEPATH_TEST_VERBOSE").is_some() {
+            eprintln!(
+                "{i} {:?} {:?} truth {truth:?} inl {:?} {:?}",
+                rec.source, rec.bbox, rec.inliers, rec.note
+            );
+        }
+        let right = rec.bbox.is_some_and(|b| iou(&b, &truth) >= 0.5);
+        if i == 9 {
+            assert!(
+                right,
+                "the runway is tracked before the jump: {:?}",
+                rec.bbox
+            );
+        }
+        if i >= 10 && right && recovered.is_none() {
+            recovered = Some(i);
+        }
+        if let Some(k) = recovered {
+            assert!(
+                right,
+                "frame {i}: lost again after recovering at {k}: {:?}",
+                rec.bbox
+            );
+        }
+    }
+    // Detection runs on frame 10 (the refinement period) and, refused, again
+    // on frame 11; without the rule the track holds until its age runs out.
+    let k = recovered.expect("the runway was never found again after the jump");
+    assert!(
+        k <= 12,
+        "found again only at frame {k} (the track's age limit is {max_age_frames} frames)"
+    );
+}
