@@ -139,8 +139,6 @@ struct Keyframe {
     lib_index: usize,
     chain: u32,
     time_s: f64,
-    /// The library detection its chain starts from: its strength and time.
-    root: (usize, f64),
     /// With the plane model: the keyframe's keypoints on the runway plane (from
     /// its own pose; `None` for rays that miss the ground).
     ground: Option<Vec<Option<Ground>>>,
@@ -973,22 +971,7 @@ impl Monitor {
                         self.stats.keyframe_detections += 1;
                     }
                     self.frame_pose = d.pose;
-                    // A keyframe's pose error passes to every detection chained
-                    // from it, so a library detection weaker than the one the
-                    // keyframe's chain started from replaces it only once that
-                    // start is older than the track's age limit.
-                    let root = match (&self.keyframe, d.chain) {
-                        (Some(kf), c) if c > 0 => kf.root,
-                        _ => (d.strength, time_s),
-                    };
-                    let replace = self.keyframe.as_ref().is_none_or(|kf| {
-                        d.chain > 0
-                            || d.strength >= kf.root.0
-                            || time_s - kf.root.1 > max_age
-                            || kf.chain >= self.cfg.detect.keyframe_max_chain
-                    });
-                    if let (true, Some((points, descriptors))) = (replace, d.frame_features.take())
-                    {
+                    if let Some((points, descriptors)) = d.frame_features.take() {
                         // With the plane model the keyframe's keypoints go on the
                         // ground through its own pose.
                         let ground = match (&self.plane, d.pose) {
@@ -1014,7 +997,6 @@ impl Monitor {
                             lib_index: d.lib_index,
                             chain: d.chain,
                             time_s,
-                            root,
                             ground,
                         });
                     }
