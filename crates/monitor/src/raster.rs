@@ -14,44 +14,83 @@ pub fn gray_crop(img: &RgbImage, x0: u32, y0: u32, x1: u32, y1: u32, factor: u32
     let mut out = GrayImage::new(ow, oh);
     let raw = img.as_raw();
     let stride = w as usize * 3;
-    let area = f * f;
     let (ow_u, f_u) = (ow as usize, f as usize);
     let dst = out.as_mut();
-    if f_u == 1 {
-        // No averaging: one pass per row (vectorises), same rounding as below.
-        for oy in 0..oh as usize {
-            let row = (y0 as usize + oy) * stride + x0 as usize * 3;
-            let src = &raw[row..row + ow_u * 3];
-            let drow = &mut dst[oy * ow_u..(oy + 1) * ow_u];
-            for (d, p) in drow.iter_mut().zip(src.chunks_exact(3)) {
-                let s = 77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32;
-                *d = ((s + 128) / 256).min(255) as u8;
-            }
-        }
-        return out;
-    }
-    let mut acc = vec![0u32; ow_u];
+    // Luma of every source pixel summed down the block's rows, then across
+    // its columns: flat loops that vectorise (the sums, and so the rounding,
+    // are those of a per-block loop).
+    let mut cols = vec![0u32; ow_u * f_u];
     for oy in 0..oh as usize {
-        acc.iter_mut().for_each(|a| *a = 0);
-        for dy in 0..f_u {
+        let rows = (0..f_u).map(|dy| {
             let row = (y0 as usize + oy * f_u + dy) * stride + x0 as usize * 3;
-            let src = &raw[row..row + ow_u * f_u * 3];
-            for (ox, a) in acc.iter_mut().enumerate() {
-                let px = &src[ox * f_u * 3..(ox + 1) * f_u * 3];
-                let mut s = 0u32;
-                for p in px.chunks_exact(3) {
-                    // ITU-R BT.601 weights, as OpenCV's RGB→grey (scaled by 256).
-                    s += 77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32;
-                }
-                *a += s;
-            }
-        }
-        let drow = &mut dst[oy * ow_u..(oy + 1) * ow_u];
-        for (d, a) in drow.iter_mut().zip(&acc) {
-            *d = ((*a + 128 * area) / (256 * area)).min(255) as u8;
-        }
+            &raw[row..row + ow_u * f_u * 3]
+        });
+        luma_row(rows, &mut cols, f_u, &mut dst[oy * ow_u..(oy + 1) * ow_u]);
     }
     out
+}
+
+/// One output row of [`gray_crop`]: the `f` source rows (RGB) summed into
+/// `cols`, then each block of `f` columns averaged into `out`.
+fn luma_row<'a>(rows: impl Iterator<Item = &'a [u8]>, cols: &mut [u32], f: usize, out: &mut [u8]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is available (checked at run time).
+        unsafe { luma_row_avx2(rows, cols, f, out) };
+        return;
+    }
+    luma_row_impl(rows, cols, f, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn luma_row_avx2<'a>(
+    rows: impl Iterator<Item = &'a [u8]>,
+    cols: &mut [u32],
+    f: usize,
+    out: &mut [u8],
+) {
+    luma_row_impl(rows, cols, f, out)
+}
+
+#[inline(always)]
+fn luma_row_impl<'a>(
+    rows: impl Iterator<Item = &'a [u8]>,
+    cols: &mut [u32],
+    f: usize,
+    out: &mut [u8],
+) {
+    // ITU-R BT.601 weights, as OpenCV's RGB→grey (scaled by 256).
+    let luma = |p: &[u8]| 77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32;
+    if f == 1 {
+        if let Some(src) = rows.into_iter().next() {
+            for (d, p) in out.iter_mut().zip(src.chunks_exact(3)) {
+                *d = ((luma(p) + 128) >> 8).min(255) as u8;
+            }
+        }
+        return;
+    }
+    cols.iter_mut().for_each(|a| *a = 0);
+    for src in rows {
+        for (a, p) in cols.iter_mut().zip(src.chunks_exact(3)) {
+            *a += luma(p);
+        }
+    }
+    let area = (f * f) as u32;
+    let (half, div) = (128 * area, 256 * area);
+    if div.is_power_of_two() {
+        // Factors 2, 4, ...: the division is a shift.
+        let shift = div.trailing_zeros();
+        for (d, c) in out.iter_mut().zip(cols.chunks_exact(f)) {
+            let a: u32 = c.iter().sum();
+            *d = ((a + half) >> shift).min(255) as u8;
+        }
+    } else {
+        for (d, c) in out.iter_mut().zip(cols.chunks_exact(f)) {
+            let a: u32 = c.iter().sum();
+            *d = ((a + half) / div).min(255) as u8;
+        }
+    }
 }
 
 /// `img` box-averaged by the integer `factor` (≥ 1; 1 copies).
@@ -142,6 +181,32 @@ mod tests {
             let p = img.get_pixel(x + 2, y + 1).0;
             let s = 77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32;
             assert_eq!(v[0] as u32, (s + 128) / 256, "({x}, {y})");
+        }
+    }
+
+    #[test]
+    fn downscaled_crop_is_the_rounded_mean_luma_of_each_block() {
+        let img = RgbImage::from_fn(29, 19, |x, y| {
+            image::Rgb([
+                (x * 9 + y * 3) as u8,
+                (y * 13 + x) as u8,
+                250 - (x * y) as u8,
+            ])
+        });
+        for f in 2..=5u32 {
+            let g = gray_crop(&img, 3, 1, 28, 19, f);
+            assert_eq!(g.dimensions(), (25 / f, 18 / f));
+            for (ox, oy, v) in g.enumerate_pixels() {
+                let mut s = 0u32;
+                for y in 1 + oy * f..1 + (oy + 1) * f {
+                    for x in 3 + ox * f..3 + (ox + 1) * f {
+                        let p = img.get_pixel(x, y).0;
+                        s += 77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32;
+                    }
+                }
+                let want = (s + 128 * f * f) / (256 * f * f);
+                assert_eq!(v[0] as u32, want, "factor {f}, ({ox}, {oy})");
+            }
         }
     }
 

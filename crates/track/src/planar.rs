@@ -450,23 +450,38 @@ fn corners(
     if x1 <= x0 || y1 <= y0 || want == 0 {
         return Vec::new();
     }
-    // Smallest eigenvalue of the 3x3 structure tensor over the region.
+    // Smallest eigenvalue of the 3x3 structure tensor over the region: the
+    // gradient products summed along each row's three neighbours, then the
+    // three rows' sums added (flat loops that vectorise).
     let rw = x1 - x0;
     let mut eig = vec![0.0f32; rw * (y1 - y0)];
     let mut best = 0.0f32;
+    // Row sums of [xx, xy, yy] for the rows y-1, y, y+1 (a ring of three).
+    let mut ring: [[Vec<f32>; 3]; 3] =
+        std::array::from_fn(|_| std::array::from_fn(|_| vec![0.0f32; rw]));
+    let row_sums = |y: usize, out: &mut [Vec<f32>; 3]| {
+        let (gx, gy) = (&l.gx[y * l.w + x0 - 1..], &l.gy[y * l.w + x0 - 1..]);
+        let [sxx, sxy, syy] = out;
+        for i in 0..rw {
+            let (a0, a1, a2) = (gx[i], gx[i + 1], gx[i + 2]);
+            let (b0, b1, b2) = (gy[i], gy[i + 1], gy[i + 2]);
+            sxx[i] = a0 * a0 + a1 * a1 + a2 * a2;
+            sxy[i] = a0 * b0 + a1 * b1 + a2 * b2;
+            syy[i] = b0 * b0 + b1 * b1 + b2 * b2;
+        }
+    };
+    row_sums(y0 - 1, &mut ring[0]);
+    row_sums(y0, &mut ring[1]);
     for y in y0..y1 {
-        for x in x0..x1 {
-            let (mut a, mut bb, mut c) = (0.0f32, 0.0f32, 0.0f32);
-            for yy in y - 1..=y + 1 {
-                for xx in x - 1..=x + 1 {
-                    let (ix, iy) = (l.gx[yy * l.w + xx], l.gy[yy * l.w + xx]);
-                    a += ix * ix;
-                    bb += ix * iy;
-                    c += iy * iy;
-                }
-            }
+        row_sums(y + 1, &mut ring[(y + 1 - y0 + 1) % 3]);
+        let [r0, r1, r2] = &ring;
+        let out = &mut eig[(y - y0) * rw..(y - y0 + 1) * rw];
+        for (i, e_out) in out.iter_mut().enumerate() {
+            let a = r0[0][i] + r1[0][i] + r2[0][i];
+            let bb = r0[1][i] + r1[1][i] + r2[1][i];
+            let c = r0[2][i] + r1[2][i] + r2[2][i];
             let e = (a + c - ((a - c).powi(2) + 4.0 * bb * bb).sqrt()) / 2.0;
-            eig[(y - y0) * rw + (x - x0)] = e;
+            *e_out = e;
             best = best.max(e);
         }
     }
@@ -1056,6 +1071,40 @@ mod tests {
             [0.0, k, cy * (1.0 - k)],
             [0.0, persp, 1.0 - persp * cy],
         ]
+    }
+
+    #[test]
+    fn corners_are_found_at_a_rectangle_s_corners_and_nowhere_flat() {
+        // A bright rectangle [30, 70) x [24, 60) on a dark ground, a little blurred
+        // by the pyramid's gradients only.
+        let img = GrayImage::from_fn(96, 96, |x, y| {
+            image::Luma([if (30..70).contains(&x) && (24..60).contains(&y) {
+                200
+            } else {
+                40
+            }])
+        });
+        let prm = PlanarParams::default();
+        let pyr = pyramid(&FrameCrop::whole(&img), 1, [0.0, 0.0, 96.0, 96.0]);
+        let pts = corners(&pyr[0], [0.0, 0.0, 96.0, 96.0], &[], 8, &prm);
+        assert!(pts.len() >= 4, "{pts:?}");
+        // The four strongest are the rectangle's corners (a pixel's gradient
+        // straddles the edge, so within 1.5 px of the corner between pixels).
+        let want = [[29.5f32, 23.5], [69.5, 23.5], [29.5, 59.5], [69.5, 59.5]];
+        for w in want {
+            let near = pts[..4]
+                .iter()
+                .any(|p| (p[0] - w[0]).abs() <= 1.5 && (p[1] - w[1]).abs() <= 1.5);
+            assert!(near, "no corner near {w:?} among {:?}", &pts[..4]);
+        }
+        // Nothing on the flat inside or outside.
+        for p in &pts {
+            let on_edge = (p[0] - 29.5).abs() <= 2.0
+                || (p[0] - 69.5).abs() <= 2.0
+                || (p[1] - 23.5).abs() <= 2.0
+                || (p[1] - 59.5).abs() <= 2.0;
+            assert!(on_edge, "corner {p:?} on a flat region");
+        }
     }
 
     #[test]
