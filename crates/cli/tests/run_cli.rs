@@ -170,3 +170,55 @@ fn another_airfield_s_references_find_no_runway() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A crosswind approach at dusk on an airfield outside the suite (world 105):
+/// the runway lights place the runway down to 530 m, then the threshold bar
+/// leaves the bottom of the frame, and the daylight references match nothing.
+/// The frames' own SIFT features, kept as a keyframe when the lights placed the
+/// runway, confirm the plane track from then on, so the detection stays fresh
+/// at the decision gate: LAND. (Before, the stale detection froze ABORT at the
+/// gate on an approach that was on track all the way.)
+#[test]
+fn a_dusk_approach_whose_lights_leave_the_frame_still_lands() {
+    let dir = out_dir("dusk-105");
+    let sc = dir.join("sc");
+    run_ok(
+        glidepath()
+            .arg("sim")
+            .arg(&sc)
+            .args([
+                "--seed",
+                "105",
+                "--profile",
+                "crosswind",
+                "--weather",
+                "dusk",
+            ])
+            .args([
+                "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
+            ]),
+    );
+    run_ok(
+        glidepath()
+            .arg("run")
+            .arg(&sc)
+            .arg("--out")
+            .arg(dir.join("results.csv"))
+            .arg("--log")
+            .arg(dir.join("notes.csv"))
+            .args(["--quiet", "--threads", "1"]),
+    );
+    let mut log = csv::Reader::from_path(dir.join("notes.csv")).unwrap();
+    let log: Vec<csv::StringRecord> = log.records().map(|r| r.unwrap()).collect();
+    let confirmed = log
+        .iter()
+        .filter(|r| r[5].contains("chained from the runway's lights confirms"))
+        .count();
+    assert!(confirmed > 0, "no frame confirmed from a lights keyframe");
+    let last = log.last().unwrap();
+    assert_eq!(
+        &last[2], "LAND",
+        "final decision {} (frame {})",
+        &last[2], &last[0]
+    );
+}

@@ -87,6 +87,9 @@ struct Detection {
     frame_features: Option<FrameFeatures>,
     /// Found from the runway's lights (see [`crate::lights`]), not from a reference.
     lights: bool,
+    /// Chained from a keyframe the lights seeded (see `Monitor::detect`): it
+    /// may only confirm a track it agrees with, never place or replace one.
+    confirm_only: bool,
 }
 
 /// A runway leaving the frame through a side takes the plane track's corners
@@ -139,6 +142,8 @@ struct Keyframe {
     lib_index: usize,
     chain: u32,
     time_s: f64,
+    /// Its chain started from a lights detection (see `detect`).
+    from_lights: bool,
     /// With the plane model: the keyframe's keypoints on the runway plane (from
     /// its own pose; `None` for rays that miss the ground).
     ground: Option<Vec<Option<Ground>>>,
@@ -179,6 +184,14 @@ const GUIDED_DISTANCE_SLACK: f32 = 1.25;
 
 /// The frame's keypoints: full-resolution pixels, and normalised image
 /// coordinates (undistorted) for the plane model.
+/// A frame's features that no reference matched, kept within one `detect`
+/// for the lights detector and a keyframe seeded by it.
+struct UnmatchedFrame {
+    frame: FramePoints,
+    factor: f64,
+    size: (u32, u32),
+}
+
 struct FramePoints {
     pixels: Vec<[f64; 2]>,
     normalised: Vec<Option<[f64; 2]>>,
@@ -324,8 +337,13 @@ pub struct Monitor {
     det_corners: Option<Quad>,
     frames_since_detect: u32,
     last_detection_t: Option<f64>,
+    /// The last time a detection confirmed the track without placing it (see
+    /// `Detection::confirm_only`): fresh evidence, not a new box.
+    last_confirmed_t: Option<f64>,
     last_ref: Option<usize>,
     keyframe: Option<Keyframe>,
+    /// The SIFT features of a frame no reference matched (see `detect`).
+    unmatched: Option<UnmatchedFrame>,
     /// The runway's growth rate from the last two detections: d ln(size) / dt, 1/s.
     growth: Option<f64>,
     seen_telemetry: bool,
@@ -432,8 +450,10 @@ impl Monitor {
             det_corners: None,
             frames_since_detect: 0,
             last_detection_t: None,
+            last_confirmed_t: None,
             last_ref: None,
             keyframe: None,
+            unmatched: None,
             growth: None,
             seen_telemetry: false,
             was_active: false,
@@ -471,6 +491,7 @@ impl Monitor {
         self.det_corners = None;
         self.frames_since_detect = 0;
         self.last_detection_t = None;
+        self.last_confirmed_t = None;
         self.last_ref = None;
         self.keyframe = None;
         self.growth = None;
@@ -638,9 +659,10 @@ impl Monitor {
         // 3. Decision.
         let point = self.decision_point(sample.as_ref(), &mut rec);
         let fresh_window = self.window(self.cfg.decision.fresh_detection_s, 1.0);
-        let fresh = self
-            .last_detection_t
-            .is_some_and(|t| input.time_s - t <= fresh_window);
+        let fresh = [self.last_detection_t, self.last_confirmed_t]
+            .iter()
+            .flatten()
+            .any(|t| input.time_s - t <= fresh_window);
         let at_gate = self.at_gate(&rec);
         rec.decision = self.engine.update(&Evidence {
             active: true,
@@ -920,9 +942,16 @@ impl Monitor {
             let mut result = self.detect(img, roi, sample, native);
             // (A region that was the whole frame already gave its answer,
             // unless it skipped the doubled octave.)
-            if result.is_err() && (native || roi.is_some_and(|r| r != [0.0, 0.0, w, h])) {
+            // A confirmation alone (see `Detection::confirm_only`) still lets
+            // the whole frame place the runway.
+            let placed = result.as_ref().is_ok_and(|d| !d.confirm_only);
+            if !placed && (native || roi.is_some_and(|r| r != [0.0, 0.0, w, h])) {
                 // The track may have drifted off the runway: search the whole frame.
-                result = self.detect(img, None, sample, false);
+                match self.detect(img, None, sample, false) {
+                    Ok(d) if !d.confirm_only || result.is_err() => result = Ok(d),
+                    Err(e) if result.is_err() => result = Err(e),
+                    _ => {}
+                }
             }
             // A detection that contradicts a live track must be well supported to
             // replace it: a few inliers clustered on one part of the runway give a
@@ -938,16 +967,21 @@ impl Monitor {
                 self.cfg.track.override_inliers
             };
             // A coasted box is a prediction, not a track: it overrules nothing.
-            // Two detection attempts in a row that disagree with the track but
+            // Two detection attempts in a row that disagree with a box track but
             // agree with each other overrule it: a chance outline seldom repeats,
-            // a drifted track keeps disagreeing with the runway.
+            // a drifted track keeps disagreeing with the runway. (Not a plane
+            // track: it drifts far less, and two detections chained from one
+            // keyframe share that keyframe's error, so they agree by design.)
             let refused_before = self.refused.take();
             if let (Ok(d), Some(tb), false) = (&result, prior, coasting) {
                 let agree = iou(&tb, &d.bbox);
                 if agree < self.cfg.track.min_iou && d.strength < override_inliers {
                     let min_iou = self.cfg.track.min_iou;
                     match refused_before {
-                        Some(before) if corroborates(before, (d.bbox, tb), min_iou) => {
+                        Some(before)
+                            if plane_poly.is_none()
+                                && corroborates(before, (d.bbox, tb), min_iou) =>
+                        {
                             rec.note = Some(format!(
                                 "detection with {} inliers disagrees with the track (IoU {agree:.2}) as the previous one did, and agrees with it; replaced the track",
                                 d.inliers
@@ -962,6 +996,15 @@ impl Monitor {
                             ));
                         }
                     }
+                }
+            }
+            if let Ok(d) = &result {
+                let agrees = prior.is_some_and(|tb| iou(&tb, &d.bbox) >= self.cfg.track.min_iou);
+                if d.confirm_only && !(agrees && tracked.is_some() && !coasting) {
+                    result = Err(format!(
+                        "a keyframe chained from the runway's lights ({} inliers) does not confirm a track",
+                        d.inliers
+                    ));
                 }
             }
             match result {
@@ -997,71 +1040,87 @@ impl Monitor {
                             lib_index: d.lib_index,
                             chain: d.chain,
                             time_s,
+                            from_lights: d.lights
+                                || (d.chain > 0
+                                    && self.keyframe.as_ref().is_some_and(|k| k.from_lights)),
                             ground,
                         });
                     }
-                    if let Some((tb, _)) = tracked {
-                        if iou(&tb, &d.bbox) < self.cfg.track.min_iou {
-                            self.stats.disagreements += 1;
-                            rec.note.get_or_insert(format!(
+                    if d.confirm_only {
+                        // Chained from a keyframe the lights seeded: it agrees
+                        // with the track (checked above), which it keeps fresh.
+                        // The refinement still has to place the runway.
+                        self.last_confirmed_t = Some(time_s);
+                        rec.note.get_or_insert(
+                            "a keyframe chained from the runway's lights confirms the track".into(),
+                        );
+                        if let Some((b, c)) = tracked {
+                            self.report_track(b, c, plane_poly, rec);
+                        }
+                    } else {
+                        if let Some((tb, _)) = tracked {
+                            if iou(&tb, &d.bbox) < self.cfg.track.min_iou {
+                                self.stats.disagreements += 1;
+                                rec.note.get_or_insert(format!(
                                 "tracked box disagreed with detection (IoU {:.2}); tracker restarted",
                                 iou(&tb, &d.bbox)
                             ));
+                            }
                         }
-                    }
-                    // Growth is measured only along a consistent track.
-                    let consistent =
-                        prior.is_some_and(|p| iou(&p, &d.bbox) >= self.cfg.track.min_iou);
-                    self.growth = match (self.last_detection_t, self.det_box) {
-                        (Some(t0), Some(b0))
-                            if consistent && time_s > t0 && time_s - t0 <= max_age =>
-                        {
-                            let (s0, s1) = (bbox_area(&b0).sqrt(), bbox_area(&d.bbox).sqrt());
-                            (s0 > 0.0 && s1 > 0.0).then(|| (s1 / s0).ln() / (time_s - t0))
+                        // Growth is measured only along a consistent track.
+                        let consistent =
+                            prior.is_some_and(|p| iou(&p, &d.bbox) >= self.cfg.track.min_iou);
+                        self.growth = match (self.last_detection_t, self.det_box) {
+                            (Some(t0), Some(b0))
+                                if consistent && time_s > t0 && time_s - t0 <= max_age =>
+                            {
+                                let (s0, s1) = (bbox_area(&b0).sqrt(), bbox_area(&d.bbox).sqrt());
+                                (s0 > 0.0 && s1 > 0.0).then(|| (s1 / s0).ln() / (time_s - t0))
+                            }
+                            _ => None,
+                        };
+                        // The camera's velocity between consecutive plane poses.
+                        self.pose_velocity = match (self.det_pose, d.pose) {
+                            (Some((t0, p0)), Some(p1))
+                                if consistent && time_s > t0 && time_s - t0 <= max_age =>
+                            {
+                                Some((p1.centre() - p0.centre()) / (time_s - t0))
+                                    .filter(|v| v.iter().all(|x| x.is_finite()))
+                            }
+                            _ => None,
+                        };
+                        self.det_pose = d.pose.map(|p| (time_s, p));
+                        // A weak detection that agrees with a live plane track confirms
+                        // it; restarting from the weaker polygon would lose precision.
+                        let confirms_plane = plane_poly.is_some()
+                            && (d.strength < self.cfg.track.planar_min_inliers || d.lights)
+                            && tracked
+                                .is_some_and(|(tb, _)| iou(&tb, &d.bbox) >= self.cfg.track.min_iou);
+                        if !confirms_plane {
+                            self.restart_tracker(img, &d);
                         }
-                        _ => None,
-                    };
-                    // The camera's velocity between consecutive plane poses.
-                    self.pose_velocity = match (self.det_pose, d.pose) {
-                        (Some((t0, p0)), Some(p1))
-                            if consistent && time_s > t0 && time_s - t0 <= max_age =>
-                        {
-                            Some((p1.centre() - p0.centre()) / (time_s - t0))
-                                .filter(|v| v.iter().all(|x| x.is_finite()))
+                        self.frames_since_detect = 0;
+                        self.last_detection_t = Some(time_s);
+                        if !d.lights {
+                            self.last_ref = Some(d.lib_index);
+                        } else if rec.note.is_none() {
+                            rec.note = Some("runway found from its lights".into());
                         }
-                        _ => None,
-                    };
-                    self.det_pose = d.pose.map(|p| (time_s, p));
-                    // A weak detection that agrees with a live plane track confirms
-                    // it; restarting from the weaker polygon would lose precision.
-                    let confirms_plane = plane_poly.is_some()
-                        && (d.strength < self.cfg.track.planar_min_inliers || d.lights)
-                        && tracked
-                            .is_some_and(|(tb, _)| iou(&tb, &d.bbox) >= self.cfg.track.min_iou);
-                    if !confirms_plane {
-                        self.restart_tracker(img, &d);
+                        self.det_box = Some(d.bbox);
+                        self.det_corners = d.corners;
+                        rec.detected = true;
+                        rec.bbox = Some(d.bbox);
+                        rec.corners = d.corners;
+                        rec.source = Source::Detect;
+                        rec.reference = d.reference;
+                        rec.inliers = Some(d.inliers);
+                        rec.matches = Some(d.matches);
+                        rec.confidence = if d.matches > 0 {
+                            d.inliers as f64 / d.matches as f64
+                        } else {
+                            0.0
+                        };
                     }
-                    self.frames_since_detect = 0;
-                    self.last_detection_t = Some(time_s);
-                    if !d.lights {
-                        self.last_ref = Some(d.lib_index);
-                    } else if rec.note.is_none() {
-                        rec.note = Some("runway found from its lights".into());
-                    }
-                    self.det_box = Some(d.bbox);
-                    self.det_corners = d.corners;
-                    rec.detected = true;
-                    rec.bbox = Some(d.bbox);
-                    rec.corners = d.corners;
-                    rec.source = Source::Detect;
-                    rec.reference = d.reference;
-                    rec.inliers = Some(d.inliers);
-                    rec.matches = Some(d.matches);
-                    rec.confidence = if d.matches > 0 {
-                        d.inliers as f64 / d.matches as f64
-                    } else {
-                        0.0
-                    };
                 }
                 Err(why) => {
                     if rec.note.is_none() {
@@ -1235,12 +1294,39 @@ impl Monitor {
         sample: Option<&TelemetrySample>,
         native: bool,
     ) -> Result<Detection, String> {
-        match self.detect_sift(img, roi, sample, native) {
-            Ok(d) => Ok(d),
-            Err(why) if self.cfg.detect.lights => self
-                .detect_lights(img, roi, sample)
-                .map_err(|e| format!("{why}; lights: {e}")),
-            Err(why) => Err(why),
+        self.unmatched = None;
+        let why = match self.detect_sift(img, roi, sample, native) {
+            Ok(d) => return Ok(d),
+            Err(why) if self.cfg.detect.lights => why,
+            Err(why) => return Err(why),
+        };
+        let unmatched = self.unmatched.take();
+        let why = match self.detect_lights(img, roi, sample) {
+            Ok(mut d) => {
+                // The frame's own SIFT features become the keyframe: in a light
+                // the references do not match, the next frames still match
+                // this one.
+                if self.cfg.detect.keyframe_max_chain > 0 {
+                    d.frame_features = unmatched.map(|u| (u.frame.pixels, u.frame.descriptors));
+                }
+                return Ok(d);
+            }
+            Err(e) => format!("{why}; lights: {e}"),
+        };
+        // A keyframe the lights seeded is matched only when the lights fail
+        // (they place the runway more exactly than a chain from them).
+        let from_lights = self.keyframe.as_ref().is_some_and(|kf| kf.from_lights);
+        let Some(u) = unmatched.filter(|_| from_lights) else {
+            return Err(why);
+        };
+        let (w, h) = u.size;
+        match self.match_keyframe(&u.frame, u.factor, w, h, sample) {
+            Some(Ok(mut d)) => {
+                d.frame_features = Some((u.frame.pixels, u.frame.descriptors));
+                Ok(d)
+            }
+            Some(Err(e)) => Err(format!("{why}; keyframe: {e}")),
+            None => Err(why),
         }
     }
 
@@ -1273,6 +1359,7 @@ impl Monitor {
             pose: fit.pose,
             frame_features: None,
             lights: true,
+            confirm_only: false,
         })
     }
 
@@ -1400,20 +1487,15 @@ impl Monitor {
             }
         }
         // When no library reference is accepted: the keyframe (see [`Keyframe`]),
-        // unless its chain is at its limit or it has too few matches.
-        if let (None, Some(kf)) = (&found, &self.keyframe) {
-            if kf.chain < dc.keyframe_max_chain {
-                let matches =
-                    match_descriptors(&kf.descriptors, &frame.descriptors, dc.ratio, false);
-                if matches.len() >= dc.min_matches {
-                    match self.try_target(Target::Keyframe(kf), &matches, &frame, f, w, h, sample) {
-                        Ok(d) => found = Some(d),
-                        Err(e) => {
-                            self.stats.rejected += 1;
-                            why = format!("{why}; keyframe: {e}");
-                        }
-                    }
-                }
+        // unless its chain started from the runway's lights while the lights
+        // detector is on, which then goes first (see `detect`).
+        let lights_first =
+            self.cfg.detect.lights && self.keyframe.as_ref().is_some_and(|kf| kf.from_lights);
+        if found.is_none() && !lights_first {
+            match self.match_keyframe(&frame, f, w, h, sample) {
+                Some(Ok(d)) => found = Some(d),
+                Some(Err(e)) => why = format!("{why}; keyframe: {e}"),
+                None => {}
             }
         }
         match found {
@@ -1423,8 +1505,42 @@ impl Monitor {
                 }
                 Ok(d)
             }
-            None => Err(why),
+            None => {
+                // Kept for the lights detector and the keyframe (see `detect`).
+                self.unmatched = Some(UnmatchedFrame {
+                    frame,
+                    factor: f,
+                    size: (w, h),
+                });
+                Err(why)
+            }
         }
+    }
+
+    /// The keyframe matched against a frame's features, unless its chain is at
+    /// its limit or it has too few matches (None: not tried).
+    fn match_keyframe(
+        &mut self,
+        frame: &FramePoints,
+        f: f64,
+        w: u32,
+        h: u32,
+        sample: Option<&TelemetrySample>,
+    ) -> Option<Result<Detection, String>> {
+        let dc = &self.cfg.detect;
+        let kf = self
+            .keyframe
+            .as_ref()
+            .filter(|kf| kf.chain < dc.keyframe_max_chain)?;
+        let matches = match_descriptors(&kf.descriptors, &frame.descriptors, dc.ratio, false);
+        if matches.len() < dc.min_matches {
+            return None;
+        }
+        let out = self.try_target(Target::Keyframe(kf), &matches, frame, f, w, h, sample);
+        if out.is_err() {
+            self.stats.rejected += 1;
+        }
+        Some(out)
     }
 
     /// Fits a homography from a reference's (or keyframe's) matched points to the
@@ -1649,6 +1765,7 @@ impl Monitor {
             pose: fit.pose,
             frame_features: None,
             lights: false,
+            confirm_only: matches!(target, Target::Keyframe(kf) if kf.from_lights),
         })
     }
 
