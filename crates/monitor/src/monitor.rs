@@ -104,7 +104,16 @@ struct Coast {
     w_sign: f64,
     motion: M3,
     since_s: f64,
+    /// With telemetry: the attitude at the last frame the map was moved to,
+    /// and the last motion with the camera's rotation taken out (see
+    /// [`camera_rotation`]). Each coasted frame then moves by the rotation the
+    /// attitude reports, then by that residual: the aircraft's weaving, which
+    /// a constant image motion cannot follow, comes from the autopilot.
+    attitude: Option<(Att, M3)>,
 }
+
+/// Body (forward, right, down) to north-east-down rotation, from telemetry.
+type Att = nalgebra::Matrix3<f64>;
 
 /// A frame's keypoints (full-resolution pixels) and descriptors.
 type FrameFeatures = (Vec<[f64; 2]>, Vec<[u8; 128]>);
@@ -323,6 +332,8 @@ pub struct Monitor {
     /// and the image motion between its last two frames.
     plane_last: Option<(M3, f64)>,
     plane_motion: Option<M3>,
+    /// The attitude (telemetry) at the plane track's last two frames.
+    plane_att: [Option<Att>; 2],
     /// Coasting on the plane track's last image motion after the runway left
     /// through a side of the frame (see [`Coast`]).
     coast: Option<Coast>,
@@ -442,6 +453,7 @@ impl Monitor {
             plane_corners: None,
             plane_last: None,
             plane_motion: None,
+            plane_att: [None, None],
             coast: None,
             refused: None,
             last_box: None,
@@ -483,6 +495,7 @@ impl Monitor {
         self.plane_track = None;
         self.plane_last = None;
         self.plane_motion = None;
+        self.plane_att = [None, None];
         self.coast = None;
         self.refused = None;
         self.last_box = None;
@@ -788,6 +801,7 @@ impl Monitor {
                         .and_then(|(prev, _)| inverse(&prev))
                         .map(|inv| compose(&hm, &inv));
                     self.plane_last = Some((hm, sign));
+                    self.plane_att = [self.plane_att[1], sample.and_then(attitude)];
                 }
                 _ => {
                     self.plane_track = None;
@@ -796,17 +810,26 @@ impl Monitor {
                     let at_side = self.last_box.is_some_and(|b| {
                         b[0] <= 1.0 || b[1] <= 1.0 || b[2] >= w - 1.0 || b[3] >= h - 1.0
                     });
+                    let rotation_out = match self.plane_att {
+                        [Some(a), Some(b)] => self.plane_motion.and_then(|m| {
+                            let r = inverse(&camera_rotation(&self.camera, &a, &b))?;
+                            Some((b, compose(&r, &m)))
+                        }),
+                        _ => None,
+                    };
                     self.coast = match (self.plane_last, self.plane_motion) {
                         (Some((hm, sign)), Some(motion)) if at_side => Some(Coast {
                             h: hm,
                             w_sign: sign,
                             motion,
                             since_s: time_s,
+                            attitude: rotation_out,
                         }),
                         _ => None,
                     };
                     self.plane_last = None;
                     self.plane_motion = None;
+                    self.plane_att = [None, None];
                 }
             }
         } else if let Some(tr) = self.tracker.as_mut() {
@@ -853,7 +876,18 @@ impl Monitor {
         let mut coasting = false;
         if tracked.is_none() {
             if let (Some(c), Some((q, true))) = (self.coast.as_mut(), self.plane_corners) {
-                c.h = compose(&c.motion, &c.h);
+                let step = match (c.attitude, sample.and_then(attitude)) {
+                    (Some((a, residual)), Some(b)) => {
+                        c.attitude = Some((b, residual));
+                        compose(&camera_rotation(&self.camera, &a, &b), &residual)
+                    }
+                    // Without telemetry (or once it is lost): the last motion.
+                    _ => {
+                        c.attitude = None;
+                        c.motion
+                    }
+                };
+                c.h = compose(&step, &c.h);
                 let placed = (time_s - c.since_s <= max_age)
                     .then(|| map_polygon(&c.h, &q, c.w_sign))
                     .flatten()
@@ -1243,6 +1277,7 @@ impl Monitor {
         self.plane_track = None;
         self.plane_last = None;
         self.plane_motion = None;
+        self.plane_att = [None, None];
         self.coast = None;
         // The plane track carries the detection's polygon exactly, errors
         // included; a weakly supported detection starts the box tracker, which
@@ -2127,6 +2162,31 @@ fn expand_about(b: &BBox, focus: [f64; 2], k: f64) -> BBox {
 /// Where across the image (pixel column) a point lies whose direction from the
 /// aircraft is `ned` (north, east, down, metres), given the attitude of `s`,
 /// for a camera looking along the body's x axis; `None` behind the camera.
+/// The body-to-NED rotation of a telemetry sample (heading, pitch, roll), if finite.
+fn attitude(s: &TelemetrySample) -> Option<Att> {
+    let (psi, th, ph) = (
+        s.heading_deg.to_radians(),
+        s.pitch_deg.to_radians(),
+        s.roll_deg.to_radians(),
+    );
+    let r = nalgebra::Rotation3::from_euler_angles(ph, th, psi).into_inner();
+    r.iter().all(|v| v.is_finite()).then_some(r)
+}
+
+/// The image motion a rotation of the camera from attitude `a` to `b` causes
+/// (pixels to pixels; the camera looks along the body's forward axis, the
+/// mount's small tilt and the lens distortion neglected): K C Rb^T Ra C^T K^-1,
+/// C taking body (forward, right, down) to camera (right, down, forward) axes.
+fn camera_rotation(camera: &Camera, a: &Att, b: &Att) -> M3 {
+    let k = nalgebra::Matrix3::new(
+        camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0,
+    );
+    let c = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0);
+    let k_inv = k.try_inverse().unwrap_or_else(nalgebra::Matrix3::identity);
+    let m = k * c * b.transpose() * a * c.transpose() * k_inv;
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+}
+
 fn threshold_u(camera: &Camera, ned: [f64; 3], s: &TelemetrySample) -> Option<f64> {
     let [n, e, d] = ned;
     let (psi, th, ph) = (
@@ -2261,6 +2321,60 @@ mod tests {
         assert!(u(0.0, -20.0) < 320.0 - 5.0);
         // Behind the aircraft: nothing.
         assert!(threshold_u(&cam, ned, &att(180.0, 0.0)).is_none());
+    }
+
+    #[test]
+    fn the_camera_s_rotation_moves_the_image_as_the_attitude_says() {
+        let cam = Camera {
+            width: 640,
+            height: 360,
+            fx: 600.0,
+            fy: 600.0,
+            cx: 320.0,
+            cy: 180.0,
+            static_point: [320.0, 160.0],
+            distortion: None,
+        };
+        let att = |heading_deg: f64, pitch_deg: f64, roll_deg: f64| {
+            attitude(&TelemetrySample {
+                time_s: 0.0,
+                lat_deg: 0.0,
+                lon_deg: 0.0,
+                alt_m: 0.0,
+                roll_deg,
+                pitch_deg,
+                heading_deg,
+                ground_speed_mps: None,
+                track_deg: None,
+                landing_active: true,
+            })
+            .unwrap()
+        };
+        let at = |m: &M3, p: [f64; 2]| {
+            let w = m[2][0] * p[0] + m[2][1] * p[1] + m[2][2];
+            [
+                (m[0][0] * p[0] + m[0][1] * p[1] + m[0][2]) / w,
+                (m[1][0] * p[0] + m[1][1] * p[1] + m[1][2]) / w,
+            ]
+        };
+        let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) < 1e-6;
+        let t2 = 600.0 * 2f64.to_radians().tan();
+        let level = att(40.0, 0.0, 0.0);
+        // Turning 2° right: what was ahead is now 2° left.
+        let m = camera_rotation(&cam, &level, &att(42.0, 0.0, 0.0));
+        assert!(close(at(&m, [320.0, 180.0]), [320.0 - t2, 180.0]));
+        // Nose up 2°: the scene moves down.
+        let m = camera_rotation(&cam, &level, &att(40.0, 2.0, 0.0));
+        assert!(close(at(&m, [320.0, 180.0]), [320.0, 180.0 + t2]));
+        // Rolling right turns the scene about the image centre, anticlockwise
+        // on the screen: a point right of the centre moves up.
+        let m = camera_rotation(&cam, &level, &att(40.0, 0.0, 5.0));
+        let p = at(&m, [420.0, 180.0]);
+        assert!(p[1] < 180.0 - 5.0 && (p[0] - 420.0).abs() < 2.0, "{p:?}");
+        assert!(close(at(&m, [320.0, 180.0]), [320.0, 180.0]));
+        // No rotation: no motion.
+        let m = camera_rotation(&cam, &level, &level);
+        assert!(close(at(&m, [100.0, 50.0]), [100.0, 50.0]));
     }
 
     #[test]
