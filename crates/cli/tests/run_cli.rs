@@ -27,20 +27,25 @@ fn run_ok(cmd: &mut Command) {
     );
 }
 
-#[test]
-fn the_log_has_one_row_per_frame_with_the_monitor_s_notes() {
-    let dir = out_dir("log");
-    let scenario = workspace_root().join("examples/tiny_clear");
+/// `glidepath run SCENARIO` writing DIR/results.csv and the log DIR/notes.csv.
+fn run_logged(scenario: &std::path::Path, dir: &std::path::Path) {
     run_ok(
         glidepath()
             .arg("run")
-            .arg(&scenario)
+            .arg(scenario)
             .arg("--out")
             .arg(dir.join("results.csv"))
             .arg("--log")
             .arg(dir.join("notes.csv"))
             .args(["--quiet", "--threads", "1"]),
     );
+}
+
+#[test]
+fn the_log_has_one_row_per_frame_with_the_monitor_s_notes() {
+    let dir = out_dir("log");
+    let scenario = workspace_root().join("examples/tiny_clear");
+    run_logged(&scenario, &dir);
     let mut results = csv::Reader::from_path(dir.join("results.csv")).unwrap();
     let head = results.headers().unwrap().clone();
     let col = |name: &str| head.iter().position(|h| h == name).unwrap();
@@ -198,16 +203,7 @@ fn a_dusk_approach_whose_lights_leave_the_frame_still_lands() {
                 "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
             ]),
     );
-    run_ok(
-        glidepath()
-            .arg("run")
-            .arg(&sc)
-            .arg("--out")
-            .arg(dir.join("results.csv"))
-            .arg("--log")
-            .arg(dir.join("notes.csv"))
-            .args(["--quiet", "--threads", "1"]),
-    );
+    run_logged(&sc, &dir);
     let mut log = csv::Reader::from_path(dir.join("notes.csv")).unwrap();
     let log: Vec<csv::StringRecord> = log.records().map(|r| r.unwrap()).collect();
     let confirmed = log

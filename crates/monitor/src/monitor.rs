@@ -1047,7 +1047,8 @@ impl Monitor {
                     if d.chain > 0 {
                         self.stats.keyframe_detections += 1;
                     }
-                    self.frame_pose = d.pose;
+                    // A confirmation places nothing, its pose included.
+                    self.frame_pose = d.pose.filter(|_| !d.confirm_only);
                     if let Some((points, descriptors)) = d.frame_features.take() {
                         // With the plane model the keyframe's keypoints go on the
                         // ground through its own pose.
@@ -2285,9 +2286,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_threshold_lies_across_the_image_where_bearing_and_attitude_put_it() {
-        let cam = Camera {
+    /// A 640×360 pinhole camera, 600 px focal length.
+    fn test_camera() -> Camera {
+        Camera {
             width: 640,
             height: 360,
             fx: 600.0,
@@ -2296,19 +2297,29 @@ mod tests {
             cy: 180.0,
             static_point: [320.0, 160.0],
             distortion: None,
-        };
-        let att = |heading_deg: f64, roll_deg: f64| TelemetrySample {
+        }
+    }
+
+    /// A telemetry sample at the origin with this attitude, degrees.
+    fn sample_at(heading_deg: f64, pitch_deg: f64, roll_deg: f64) -> TelemetrySample {
+        TelemetrySample {
             time_s: 0.0,
             lat_deg: 0.0,
             lon_deg: 0.0,
             alt_m: 0.0,
             roll_deg,
-            pitch_deg: 0.0,
+            pitch_deg,
             heading_deg,
             ground_speed_mps: None,
             track_deg: None,
             landing_active: true,
-        };
+        }
+    }
+
+    #[test]
+    fn the_threshold_lies_across_the_image_where_bearing_and_attitude_put_it() {
+        let cam = test_camera();
+        let att = |heading_deg: f64, roll_deg: f64| sample_at(heading_deg, 0.0, roll_deg);
         // 1000 m due north, 50 m below.
         let ned = [1000.0, 0.0, 50.0];
         let u = |h: f64, r: f64| threshold_u(&cam, ned, &att(h, r)).unwrap();
@@ -2325,30 +2336,9 @@ mod tests {
 
     #[test]
     fn the_camera_s_rotation_moves_the_image_as_the_attitude_says() {
-        let cam = Camera {
-            width: 640,
-            height: 360,
-            fx: 600.0,
-            fy: 600.0,
-            cx: 320.0,
-            cy: 180.0,
-            static_point: [320.0, 160.0],
-            distortion: None,
-        };
+        let cam = test_camera();
         let att = |heading_deg: f64, pitch_deg: f64, roll_deg: f64| {
-            attitude(&TelemetrySample {
-                time_s: 0.0,
-                lat_deg: 0.0,
-                lon_deg: 0.0,
-                alt_m: 0.0,
-                roll_deg,
-                pitch_deg,
-                heading_deg,
-                ground_speed_mps: None,
-                track_deg: None,
-                landing_active: true,
-            })
-            .unwrap()
+            attitude(&sample_at(heading_deg, pitch_deg, roll_deg)).unwrap()
         };
         let at = |m: &M3, p: [f64; 2]| {
             let w = m[2][0] * p[0] + m[2][1] * p[1] + m[2][2];

@@ -190,7 +190,7 @@ mod tests {
             image::Rgb([
                 (x * 9 + y * 3) as u8,
                 (y * 13 + x) as u8,
-                250 - (x * y) as u8,
+                (250 + 7 * x * y) as u8,
             ])
         });
         for f in 2..=5u32 {
