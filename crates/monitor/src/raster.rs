@@ -55,7 +55,7 @@ unsafe fn luma_row_avx2<'a>(
 
 #[inline(always)]
 fn luma_row_impl<'a>(
-    rows: impl Iterator<Item = &'a [u8]>,
+    mut rows: impl Iterator<Item = &'a [u8]>,
     cols: &mut [u32],
     f: usize,
     out: &mut [u8],
@@ -63,7 +63,7 @@ fn luma_row_impl<'a>(
     // ITU-R BT.601 weights, as OpenCV's RGB→grey (scaled by 256).
     let luma = |p: &[u8]| 77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32;
     if f == 1 {
-        if let Some(src) = rows.into_iter().next() {
+        if let Some(src) = rows.next() {
             for (d, p) in out.iter_mut().zip(src.chunks_exact(3)) {
                 *d = ((luma(p) + 128) >> 8).min(255) as u8;
             }

@@ -473,7 +473,7 @@ fn corners(
     row_sums(y0 - 1, &mut ring[0]);
     row_sums(y0, &mut ring[1]);
     for y in y0..y1 {
-        row_sums(y + 1, &mut ring[(y + 1 - y0 + 1) % 3]);
+        row_sums(y + 1, &mut ring[(y - y0 + 2) % 3]);
         let [r0, r1, r2] = &ring;
         let out = &mut eig[(y - y0) * rw..(y - y0 + 1) * rw];
         for (i, e_out) in out.iter_mut().enumerate() {
