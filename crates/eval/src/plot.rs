@@ -190,17 +190,36 @@ pub fn plot_accuracy(path: &Path, reports: &[ScenarioReport]) -> Result<(), Eval
                 }
             })
             .collect();
+        // Entries as wide as their text (measured with the font); a legend that
+        // would run past the right edge gets a smaller font.
+        let width_at = |size: f64| -> i32 {
+            let style = TextStyle::from((FAMILY, size).into_font());
+            names
+                .iter()
+                .map(|n| {
+                    let tw = top
+                        .estimate_text_size(n, &style)
+                        .map_or(9 * n.chars().count() as i32, |(tw, _)| tw as i32);
+                    28 + tw + 24
+                })
+                .sum()
+        };
+        let room = w as i32 - x - 10;
+        let size = match width_at(16.0) {
+            need if need > room && need > 0 => (16.0 * room as f64 / need as f64).max(9.0),
+            _ => 16.0,
+        };
+        let style = TextStyle::from((FAMILY, size).into_font()).pos(centre_left);
         for (k, (l, name)) in labels.iter().zip(&names).enumerate() {
             let c = colour_of(&l.label, k);
             top.draw(&Rectangle::new([(x, 14), (x + 18, 32)], c.filled()))
                 .map_err(plot_err(path))?;
-            top.draw(&Text::new(
-                name.clone(),
-                (x + 28, 23),
-                TextStyle::from((FAMILY, 16).into_font()).pos(centre_left),
-            ))
-            .map_err(plot_err(path))?;
-            x += 60 + 9 * name.chars().count() as i32;
+            top.draw(&Text::new(name.clone(), (x + 28, 23), style.clone()))
+                .map_err(plot_err(path))?;
+            let tw = top
+                .estimate_text_size(name, &style)
+                .map_or(9 * name.chars().count() as i32, |(tw, _)| tw as i32);
+            x += 28 + tw + 24;
         }
         let halves = body.split_evenly((1, 2));
         for (i, half) in halves.iter().enumerate() {

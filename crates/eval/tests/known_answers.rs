@@ -330,6 +330,39 @@ fn plot_writes_a_readable_png() {
 }
 
 #[test]
+fn a_long_legend_stays_inside_the_picture() {
+    // Three labels with many scenarios and frames each: their legend entries
+    // are too wide for the 16 px font and must shrink rather than run off.
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("acc.png");
+    let truth: Vec<TruthRow> = (0..4)
+        .map(|f| t(f, 100.0 + 300.0 * f as f64, Some(BOX), true))
+        .collect();
+    let results: Vec<ResultRow> = (0..4)
+        .map(|f| r(f, Some(BOX), 1.0, Decision::Land))
+        .collect();
+    let mut reports = Vec::new();
+    for label in ["clear", "difficult", "crosswind"] {
+        for k in 0..22 {
+            reports.push(evaluate(&truth, &results, &format!("{label}{k}"), label));
+        }
+    }
+    plot_accuracy(&p, &reports).unwrap();
+    let img = image::open(&p).unwrap().to_rgb8();
+    // The legend band (the top 44 rows): its last 8 columns are white.
+    let (w, _) = img.dimensions();
+    for y in 0..44 {
+        for x in w - 8..w {
+            assert_eq!(
+                img.get_pixel(x, y).0,
+                [255, 255, 255],
+                "legend at ({x}, {y})"
+            );
+        }
+    }
+}
+
+#[test]
 fn pose_errors_against_the_truth() {
     // Truth: 1000 m and 500 m out, 10 m left; a frame at unknown distance is skipped.
     let mut truth = vec![
