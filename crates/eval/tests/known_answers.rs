@@ -299,16 +299,22 @@ fn labels_pool_frames_not_accuracies() {
     assert!(md.contains("| Distance range |"));
 }
 
+/// Four frames 100..1000 m out, each with the runway found exactly.
+fn four_found_frames() -> (Vec<TruthRow>, Vec<ResultRow>) {
+    let truth = (0..4)
+        .map(|f| t(f, 100.0 + 300.0 * f as f64, Some(BOX), true))
+        .collect();
+    let results = (0..4)
+        .map(|f| r(f, Some(BOX), 1.0, Decision::Land))
+        .collect();
+    (truth, results)
+}
+
 #[test]
 fn plot_writes_a_readable_png() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path().join("acc.png");
-    let truth: Vec<TruthRow> = (0..4)
-        .map(|f| t(f, 100.0 + 300.0 * f as f64, Some(BOX), true))
-        .collect();
-    let results: Vec<ResultRow> = (0..4)
-        .map(|f| r(f, Some(BOX), 1.0, Decision::Land))
-        .collect();
+    let (truth, results) = four_found_frames();
     let a = evaluate(&truth, &results, "a", "clear");
     let b = evaluate(&truth, &results[..2], "b", "crosswind");
     plot_accuracy(&p, &[a, b]).unwrap();
@@ -335,12 +341,7 @@ fn a_long_legend_stays_inside_the_picture() {
     // are too wide for the 16 px font and must shrink rather than run off.
     let d = tempfile::tempdir().unwrap();
     let p = d.path().join("acc.png");
-    let truth: Vec<TruthRow> = (0..4)
-        .map(|f| t(f, 100.0 + 300.0 * f as f64, Some(BOX), true))
-        .collect();
-    let results: Vec<ResultRow> = (0..4)
-        .map(|f| r(f, Some(BOX), 1.0, Decision::Land))
-        .collect();
+    let (truth, results) = four_found_frames();
     let mut reports = Vec::new();
     for label in ["clear", "difficult", "crosswind"] {
         for k in 0..22 {
