@@ -192,20 +192,16 @@ pub fn plot_accuracy(path: &Path, reports: &[ScenarioReport]) -> Result<(), Eval
             .collect();
         // Entries as wide as their text (measured with the font); a legend that
         // would run past the right edge gets a smaller font.
-        let width_at = |size: f64| -> i32 {
-            let style = TextStyle::from((FAMILY, size).into_font());
-            names
-                .iter()
-                .map(|n| {
-                    let tw = top
-                        .estimate_text_size(n, &style)
-                        .map_or(9 * n.chars().count() as i32, |(tw, _)| tw as i32);
-                    28 + tw + 24
-                })
-                .sum()
+        // An entry: the swatch and its gap, the text, the space before the next.
+        let entry_w = |n: &str, style: &TextStyle| -> i32 {
+            let tw = top
+                .estimate_text_size(n, style)
+                .map_or(9 * n.chars().count() as i32, |(tw, _)| tw as i32);
+            28 + tw + 24
         };
         let room = w as i32 - x - 10;
-        let size = match width_at(16.0) {
+        let at16 = TextStyle::from((FAMILY, 16).into_font());
+        let size = match names.iter().map(|n| entry_w(n, &at16)).sum::<i32>() {
             need if need > room && need > 0 => (16.0 * room as f64 / need as f64).max(9.0),
             _ => 16.0,
         };
@@ -216,10 +212,7 @@ pub fn plot_accuracy(path: &Path, reports: &[ScenarioReport]) -> Result<(), Eval
                 .map_err(plot_err(path))?;
             top.draw(&Text::new(name.clone(), (x + 28, 23), style.clone()))
                 .map_err(plot_err(path))?;
-            let tw = top
-                .estimate_text_size(name, &style)
-                .map_or(9 * name.chars().count() as i32, |(tw, _)| tw as i32);
-            x += 28 + tw + 24;
+            x += entry_w(name, &style);
         }
         let halves = body.split_evenly((1, 2));
         for (i, half) in halves.iter().enumerate() {

@@ -193,8 +193,8 @@ const GUIDED_DISTANCE_SLACK: f32 = 1.25;
 
 /// The frame's keypoints: full-resolution pixels, and normalised image
 /// coordinates (undistorted) for the plane model.
-/// A frame's features that no reference matched, kept within one `detect`
-/// for the lights detector and a keyframe seeded by it.
+/// A frame's features that no reference matched, handed from `detect_sift`
+/// to the lights detector and a keyframe seeded by it (see `Monitor::detect`).
 struct UnmatchedFrame {
     frame: FramePoints,
     factor: f64,
@@ -353,8 +353,6 @@ pub struct Monitor {
     last_confirmed_t: Option<f64>,
     last_ref: Option<usize>,
     keyframe: Option<Keyframe>,
-    /// The SIFT features of a frame no reference matched (see `detect`).
-    unmatched: Option<UnmatchedFrame>,
     /// The runway's growth rate from the last two detections: d ln(size) / dt, 1/s.
     growth: Option<f64>,
     seen_telemetry: bool,
@@ -465,7 +463,6 @@ impl Monitor {
             last_confirmed_t: None,
             last_ref: None,
             keyframe: None,
-            unmatched: None,
             growth: None,
             seen_telemetry: false,
             was_active: false,
@@ -1330,13 +1327,11 @@ impl Monitor {
         sample: Option<&TelemetrySample>,
         native: bool,
     ) -> Result<Detection, String> {
-        self.unmatched = None;
-        let why = match self.detect_sift(img, roi, sample, native) {
+        let (why, unmatched) = match self.detect_sift(img, roi, sample, native) {
             Ok(d) => return Ok(d),
-            Err(why) if self.cfg.detect.lights => why,
-            Err(why) => return Err(why),
+            Err(miss) if self.cfg.detect.lights => miss,
+            Err((why, _)) => return Err(why),
         };
-        let unmatched = self.unmatched.take();
         let why = match self.detect_lights(img, roi, sample) {
             Ok(mut d) => {
                 // The frame's own SIFT features become the keyframe: in a light
@@ -1400,14 +1395,16 @@ impl Monitor {
     }
 
     /// SIFT on the frame (or the region), matched against the references (and
-    /// the keyframe); `native` skips the doubled first octave.
+    /// the keyframe); `native` skips the doubled first octave. A miss says why,
+    /// with the frame's features when SIFT ran (for the lights detector and a
+    /// keyframe seeded by it, see `detect`).
     fn detect_sift(
         &mut self,
         img: &RgbImage,
         roi: Option<BBox>,
         sample: Option<&TelemetrySample>,
         native: bool,
-    ) -> Result<Detection, String> {
+    ) -> Result<Detection, (String, Option<Box<UnmatchedFrame>>)> {
         let dc = &self.cfg.detect;
         let (w, h) = img.dimensions();
         let (x0, y0, x1, y1) = match roi {
@@ -1420,7 +1417,7 @@ impl Monitor {
             None => (0, 0, w, h),
         };
         if x1 <= x0 + 16 || y1 <= y0 + 16 {
-            return Err("region of interest too small".into());
+            return Err(("region of interest too small".into(), None));
         }
         let limit = if roi.is_some() {
             dc.max_roi_px
@@ -1442,11 +1439,11 @@ impl Monitor {
         };
         let feats = sift
             .detect_and_compute(&gray, None)
-            .map_err(|e| format!("SIFT: {e}"))?;
+            .map_err(|e| (format!("SIFT: {e}"), None))?;
         if feats.keypoints.len() < dc.min_matches {
-            return Err(format!(
-                "only {} keypoints in the frame",
-                feats.keypoints.len()
+            return Err((
+                format!("only {} keypoints in the frame", feats.keypoints.len()),
+                None,
             ));
         }
         let f = factor as f64;
@@ -1541,15 +1538,14 @@ impl Monitor {
                 }
                 Ok(d)
             }
-            None => {
-                // Kept for the lights detector and the keyframe (see `detect`).
-                self.unmatched = Some(UnmatchedFrame {
+            None => Err((
+                why,
+                Some(Box::new(UnmatchedFrame {
                     frame,
                     factor: f,
                     size: (w, h),
-                });
-                Err(why)
-            }
+                })),
+            )),
         }
     }
 
@@ -2189,22 +2185,10 @@ fn camera_rotation(camera: &Camera, a: &Att, b: &Att) -> M3 {
 }
 
 fn threshold_u(camera: &Camera, ned: [f64; 3], s: &TelemetrySample) -> Option<f64> {
-    let [n, e, d] = ned;
-    let (psi, th, ph) = (
-        s.heading_deg.to_radians(),
-        s.pitch_deg.to_radians(),
-        s.roll_deg.to_radians(),
-    );
-    // Into the body frame (x forward, y right, z down): yaw, pitch, roll.
-    let (x1, y1, z1) = (
-        psi.cos() * n + psi.sin() * e,
-        -psi.sin() * n + psi.cos() * e,
-        d,
-    );
-    let (x2, z2) = (th.cos() * x1 - th.sin() * z1, th.sin() * x1 + th.cos() * z1);
-    let y3 = ph.cos() * y1 + ph.sin() * z2;
-    let u = camera.cx + camera.fx * y3 / x2;
-    (x2 > 0.0 && u.is_finite()).then_some(u)
+    // Into the body frame (x forward, y right, z down).
+    let b = attitude(s)?.transpose() * nalgebra::Vector3::from(ned);
+    let u = camera.cx + camera.fx * b[1] / b[0];
+    (b[0] > 0.0 && u.is_finite()).then_some(u)
 }
 
 /// The inverse of a 3×3 matrix, if it is invertible.
