@@ -719,19 +719,10 @@ impl Monitor {
         if self.cfg.decision.mode == DecisionMode::Paper || !self.cfg.decision.crab_correction {
             return sp;
         }
-        let Some(s) = sample else { return sp };
-        let Some(track) = s.track_deg else { return sp };
-        // Below a few m/s the track over ground is noise.
-        if s.ground_speed_mps.is_some_and(|v| v < 3.0) {
+        let Some(fp) = flight_path_point(&self.camera, self.cfg.decision.max_crab_deg, sample)
+        else {
             return sp;
-        }
-        let crab = wrap_deg(track - s.heading_deg);
-        if crab.abs() > self.cfg.decision.max_crab_deg {
-            return sp;
-        }
-        // The aircraft moves along its track; the camera looks along its heading.
-        // A track right of the heading puts the velocity vector right of the static point.
-        let fp = [sp[0] + self.camera.fx * crab.to_radians().tan(), sp[1]];
+        };
         rec.flight_path_point = Some(fp);
         fp
     }
@@ -749,6 +740,9 @@ impl Monitor {
         // plane track checks itself on every frame against the frame its
         // detection established and ends when its corners stop agreeing.)
         let max_age = self.window(self.cfg.track.max_age_s, 2.0);
+        // The ground ahead grows about the point the aircraft moves towards.
+        let focus = flight_path_point(&self.camera, self.cfg.decision.max_crab_deg, sample)
+            .unwrap_or(self.camera.static_point);
         if let Some(t) = self.last_detection_t {
             if time_s - t > max_age && self.tracker.is_some() {
                 self.tracker = None;
@@ -853,7 +847,7 @@ impl Monitor {
                         let predicted = (g * (time_s - t)).exp().clamp(0.5, 2.0);
                         let tracked = (bbox_area(&b) / bbox_area(&db).max(1e-9)).sqrt();
                         if tracked > 0.0 {
-                            b = expand_about(&b, self.camera.static_point, predicted / tracked);
+                            b = expand_about(&b, focus, predicted / tracked);
                         }
                     }
                     let clipped = [b[0].max(0.0), b[1].max(0.0), b[2].min(w), b[3].min(h)];
@@ -915,7 +909,7 @@ impl Monitor {
             {
                 if lb[3] >= h - 1.0 && time_s - t <= max_age {
                     let k = (g * self.frame_dt.unwrap_or(0.0)).exp().clamp(1.0, 2.0);
-                    let b = expand_about(&lb, self.camera.static_point, k);
+                    let b = expand_about(&lb, focus, k);
                     let clipped = [b[0].max(0.0), b[1].max(0.0), b[2].min(w), b[3].min(h)];
                     // A box grown off the frame has nothing left to coast on
                     // (and clipping it would turn it inside out).
@@ -2101,11 +2095,6 @@ fn clip_polygon(poly: &[[f64; 2]], f: impl Fn([f64; 2]) -> f64) -> Vec<[f64; 2]>
     out
 }
 
-/// Whether box `b`'s size (the square root of its area) differs from `a`'s by
-/// more than the factor `limit` either way (`limit` ≤ 1 disables the test). A
-/// tracker's template is the runway as it looked at the last detection; once
-/// the runway has grown (or shrunk) by this much the template is stale and
-/// detection should run before the scheduled refinement.
 /// Whether a detection refused for disagreeing with the track (`now`: its box
 /// and the track's box) confirms the one refused on the attempt before
 /// (`before`): the earlier box, moved along with the track since, overlaps the
@@ -2125,6 +2114,11 @@ fn corroborates(before: (BBox, BBox), now: (BBox, BBox), min_iou: f64) -> bool {
     iou(&moved, &b1) >= min_iou
 }
 
+/// Whether box `b`'s size (the square root of its area) differs from `a`'s by
+/// more than the factor `limit` either way (`limit` ≤ 1 disables the test). A
+/// tracker's template is the runway as it looked at the last detection; once
+/// the runway has grown (or shrunk) by this much the template is stale and
+/// detection should run before the scheduled refinement.
 fn scale_changed(a: &BBox, b: &BBox, limit: f64) -> bool {
     if limit <= 1.0 {
         return false;
@@ -2143,6 +2137,31 @@ fn scale_changed(a: &BBox, b: &BBox, limit: f64) -> bool {
 /// near end and the sides (the runway's nearer parts) move out, while the top
 /// edge is the far end, a runway length or more away, and hardly moves; it is
 /// kept.
+/// The static point moved across the image by the crab angle (track against
+/// heading): where the aircraft moves, so also the point the ground ahead grows
+/// from. `None` without telemetry or its track, below 3 m/s ground speed, or
+/// with a crab beyond `max_crab_deg`.
+fn flight_path_point(
+    camera: &Camera,
+    max_crab_deg: f64,
+    sample: Option<&TelemetrySample>,
+) -> Option<[f64; 2]> {
+    let sp = camera.static_point;
+    let s = sample?;
+    let track = s.track_deg?;
+    // Below a few m/s the track over ground is noise.
+    if s.ground_speed_mps.is_some_and(|v| v < 3.0) {
+        return None;
+    }
+    let crab = wrap_deg(track - s.heading_deg);
+    if crab.abs() > max_crab_deg {
+        return None;
+    }
+    // The aircraft moves along its track; the camera looks along its heading.
+    // A track right of the heading puts the velocity vector right of the static point.
+    Some([sp[0] + camera.fx * crab.to_radians().tan(), sp[1]])
+}
+
 fn expand_about(b: &BBox, focus: [f64; 2], k: f64) -> BBox {
     if !(k.is_finite() && k > 0.0) {
         return *b;
@@ -2155,10 +2174,6 @@ fn expand_about(b: &BBox, focus: [f64; 2], k: f64) -> BBox {
     ]
 }
 
-/// `a · b`, scaled to unit Frobenius norm (a positive factor, so the sign of w is kept).
-/// Where across the image (pixel column) a point lies whose direction from the
-/// aircraft is `ned` (north, east, down, metres), given the attitude of `s`,
-/// for a camera looking along the body's x axis; `None` behind the camera.
 /// The body-to-NED rotation of a telemetry sample (heading, pitch, roll), if finite.
 fn attitude(s: &TelemetrySample) -> Option<Att> {
     let (psi, th, ph) = (
@@ -2184,6 +2199,9 @@ fn camera_rotation(camera: &Camera, a: &Att, b: &Att) -> M3 {
     std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
 }
 
+/// Where across the image (pixel column) a point lies whose direction from the
+/// aircraft is `ned` (north, east, down, metres), given the attitude of `s`,
+/// for a camera looking along the body's x axis; `None` behind the camera.
 fn threshold_u(camera: &Camera, ned: [f64; 3], s: &TelemetrySample) -> Option<f64> {
     // Into the body frame (x forward, y right, z down).
     let b = attitude(s)?.transpose() * nalgebra::Vector3::from(ned);
@@ -2198,6 +2216,7 @@ fn inverse(m: &M3) -> Option<M3> {
     out.iter().flatten().all(|v| v.is_finite()).then_some(out)
 }
 
+/// `a · b`, scaled to unit Frobenius norm (a positive factor, so the sign of w is kept).
 pub(crate) fn compose(a: &M3, b: &M3) -> M3 {
     let mut m = [[0.0; 3]; 3];
     for i in 0..3 {
@@ -2366,6 +2385,33 @@ mod tests {
         assert!(scale_changed(&a, &[0.0, 0.0, 70.0, 70.0], 1.25));
         // 1 disables the test.
         assert!(!scale_changed(&a, &[0.0, 0.0, 300.0, 300.0], 1.0));
+    }
+
+    #[test]
+    fn the_flight_path_point_is_the_static_point_moved_by_the_crab() {
+        let cam = test_camera();
+        let with = |track: Option<f64>, speed: Option<f64>| TelemetrySample {
+            track_deg: track,
+            ground_speed_mps: speed,
+            ..sample_at(90.0, 0.0, 0.0)
+        };
+        // Tracking 5° right of the heading: the aircraft moves towards a point
+        // 600 px · tan 5° right of the static point.
+        let p = flight_path_point(&cam, 20.0, Some(&with(Some(95.0), Some(30.0)))).unwrap();
+        assert!((p[0] - (320.0 + 600.0 * 5f64.to_radians().tan())).abs() < 1e-9);
+        assert_eq!(p[1], 160.0);
+        // Across north: heading 358°, track 3° is 5° right too.
+        let north = TelemetrySample {
+            heading_deg: 358.0,
+            ..with(Some(3.0), Some(30.0))
+        };
+        let q = flight_path_point(&cam, 20.0, Some(&north)).unwrap();
+        assert!((q[0] - p[0]).abs() < 1e-9);
+        // No track, too slow to have one, a crab beyond the limit, no telemetry.
+        assert!(flight_path_point(&cam, 20.0, Some(&with(None, Some(30.0)))).is_none());
+        assert!(flight_path_point(&cam, 20.0, Some(&with(Some(95.0), Some(2.0)))).is_none());
+        assert!(flight_path_point(&cam, 4.0, Some(&with(Some(95.0), Some(30.0)))).is_none());
+        assert!(flight_path_point(&cam, 20.0, None).is_none());
     }
 
     #[test]
