@@ -73,6 +73,11 @@ const THETA_BINS_PER_DEG: f64 = 2.0;
 const EDGE_LIGHT_OFFSET_M: f64 = 1.5;
 /// The edge lights found must reach this fraction of the projected far end.
 const MIN_EDGE_REACH: f64 = 0.35;
+/// A predicted runway's edge is lit when light pixels lie within this many
+/// metres (across the runway) of its row of edge lights, spread along at least
+/// the next distance: two lights of a row, which ICAO spaces 60 m apart at most.
+const EDGE_TOLERANCE_M: f64 = 5.0;
+const MIN_EDGE_SPAN_M: f64 = 100.0;
 
 /// The runway found from its lights.
 #[derive(Debug, Clone, Copy)]
@@ -133,6 +138,70 @@ pub(crate) fn detect_lights(
         pose,
         support: bar.pixels + edges.iter().map(|e| e.pixels).sum::<usize>(),
     })
+}
+
+/// Whether the edge lights in `img` (within `roi`) follow both long sides of
+/// the runway where `to_ground` puts it: the map from frame pixels to the
+/// runway plane (homogeneous; in front of the camera where `w` has the sign
+/// `w_sign`), for `model`. On each side, at least `MIN_EDGE_PIXELS` light pixels
+/// must lie within `EDGE_TOLERANCE_M` of the row of edge lights beside the
+/// runway's length, spread along at least `MIN_EDGE_SPAN_M`.
+///
+/// This confirms a predicted runway past its threshold, where the lights
+/// detector (which needs the threshold bar) no longer sees one. Two parallel
+/// rows fix no position along the runway, so it confirms and places nothing.
+pub(crate) fn edges_lit(
+    img: &RgbImage,
+    roi: [f64; 4],
+    to_ground: &[[f64; 3]; 3],
+    w_sign: f64,
+    model: &RunwayModel,
+) -> Result<(), String> {
+    let (lights, _) = light_pixels(img, Some(roi))?;
+    let c = model.corners;
+    // Along the runway from the near-left corner, and across it to the right.
+    let (along, across) = (sub(c[1], c[0]), sub(c[3], c[0]));
+    let (len, width) = (norm(along), norm(across));
+    if !(len > 0.0 && width > 0.0) {
+        return Err("degenerate runway model".into());
+    }
+    let (a, e) = (scale(along, 1.0 / len), scale(across, 1.0 / width));
+    // Per side: the smallest and largest distance along, and the count.
+    let mut sides = [(f64::INFINITY, f64::NEG_INFINITY, 0usize); 2];
+    let m = to_ground;
+    for p in &lights {
+        let w = m[2][0] * p[0] + m[2][1] * p[1] + m[2][2];
+        if !(w * w_sign > 0.0) {
+            continue;
+        }
+        let g = [
+            (m[0][0] * p[0] + m[0][1] * p[1] + m[0][2]) / w,
+            (m[1][0] * p[0] + m[1][1] * p[1] + m[1][2]) / w,
+        ];
+        let (x, y) = (dot(sub(g, c[0]), a), dot(sub(g, c[0]), e));
+        if !(0.0..=len).contains(&x) {
+            continue;
+        }
+        // The rows stand EDGE_LIGHT_OFFSET_M outside the edges.
+        let side = if (y + EDGE_LIGHT_OFFSET_M).abs() <= EDGE_TOLERANCE_M {
+            0
+        } else if (y - width - EDGE_LIGHT_OFFSET_M).abs() <= EDGE_TOLERANCE_M {
+            1
+        } else {
+            continue;
+        };
+        let s = &mut sides[side];
+        *s = (s.0.min(x), s.1.max(x), s.2 + 1);
+    }
+    for (name, (lo, hi, n)) in ["left", "right"].iter().zip(sides) {
+        if n < MIN_EDGE_PIXELS || hi - lo < MIN_EDGE_SPAN_M {
+            return Err(format!(
+                "the {name} edge has {n} light pixels spread over {:.0} m",
+                (hi - lo).max(0.0)
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The light pixels (any colour, not green) and the green ones, full-image pixels.
@@ -760,6 +829,58 @@ mod tests {
         }
         let err = detect_lights(&img, None, &lens(), &model()).unwrap_err();
         assert!(err.contains("beyond the bar"), "{err}");
+    }
+
+    /// The map from frame pixels to the runway plane for a camera at `pose`
+    /// (through the lens), with its sign of w in front of the camera.
+    fn to_ground(pose: &PlanePose) -> ([[f64; 3]; 3], f64) {
+        let l = lens();
+        let k = Matrix3::new(l.fx, 0.0, l.cx, 0.0, l.fy, l.cy, 0.0, 0.0, 1.0);
+        let g = Matrix3::from_fn(|i, j| pose.homography()[i][j]);
+        let inv = (k * g).try_inverse().unwrap();
+        // Ground → pixels has w = depth > 0 in front; its inverse keeps the sign.
+        (
+            std::array::from_fn(|i| std::array::from_fn(|j| inv[(i, j)])),
+            1.0,
+        )
+    }
+
+    #[test]
+    fn past_the_threshold_the_edge_lights_confirm_where_the_runway_is_predicted() {
+        // 150 m past the threshold, 8 m up: the bar is behind, the rows run ahead.
+        let m = model();
+        let at = |lateral: f64| camera(m.corners[0][0].abs() - 150.0, 8.0, lateral, 3.0, 1.0);
+        let truth = at(0.0);
+        let img = frame(&truth, 30, true);
+        let roi = [0.0, 0.0, W as f64, H as f64];
+        assert!(detect_lights(&img, None, &lens(), &m).is_err());
+        let (g, sign) = to_ground(&truth);
+        edges_lit(&img, roi, &g, sign, &m).unwrap();
+        // Predicted 3 m to one side: still within the tolerance.
+        let (g, sign) = to_ground(&at(3.0));
+        edges_lit(&img, roi, &g, sign, &m).unwrap();
+        // 15 m to one side, a third of the width: the rows are not where predicted.
+        let (g, sign) = to_ground(&at(15.0));
+        assert!(edges_lit(&img, roi, &g, sign, &m).is_err());
+        // The sign of w flipped: every light behind the camera, nothing confirmed.
+        let (g, _) = to_ground(&truth);
+        let err = edges_lit(&img, roi, &g, -1.0, &m).unwrap_err();
+        assert!(err.contains("0 light pixels"), "{err}");
+        // One row only (the right-hand lights painted over): not a runway.
+        let mut one = img.clone();
+        let (g, sign) = to_ground(&truth);
+        for (x, y, p) in one.enumerate_pixels_mut() {
+            let (px, py) = (x as f64, y as f64);
+            let w = g[2][0] * px + g[2][1] * py + g[2][2];
+            let gy = (g[1][0] * px + g[1][1] * py + g[1][2]) / w;
+            if w * sign > 0.0 && gy < 0.0 {
+                *p = Rgb([30, 30, 30]);
+            }
+        }
+        assert!(edges_lit(&one, roi, &g, sign, &m).is_err());
+        // In daylight nothing stands out.
+        let day = frame(&truth, 140, true);
+        assert!(edges_lit(&day, roi, &g, sign, &m).is_err());
     }
 
     #[test]

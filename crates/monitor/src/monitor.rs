@@ -17,7 +17,7 @@ use crate::geometry::{
 };
 use crate::guided::{guided_matches, FrameGrid, GuideFrame, GuideSource, Radii};
 use crate::library::{Reference, ReferenceLibrary};
-use crate::lights::detect_lights;
+use crate::lights::{detect_lights, edges_lit};
 use crate::plane::{dlt, fit_plane_pose, polish, Ground, PlanePose, PlaneRansac};
 use crate::plane_track::{plane_confidence, PlaneTrack};
 use crate::pose::PoseEstimator;
@@ -97,7 +97,11 @@ struct Detection {
 /// off-track approach at close range). The last map then keeps moving by the
 /// track's last frame-to-frame image motion, for at most `track.max_age_s`,
 /// while its visible part stays at least `detect.min_area_px`. Detection runs
-/// on every coasting frame, and any accepted detection ends the coast.
+/// on every coasting frame, and any accepted detection ends the coast. At
+/// night a coast whose predicted runway has edge lights along both sides (see
+/// [`crate::lights::edges_lit`]) starts its age again: past the threshold the
+/// lights detector has no bar to find, but the rows still show where the
+/// runway is across the image.
 #[derive(Debug, Clone, Copy)]
 struct Coast {
     h: M3,
@@ -328,6 +332,9 @@ pub struct Monitor {
     plane_track: Option<PlaneTrack>,
     /// Reference polygon and whether it is the runway's (for the plane track's polygon).
     plane_corners: Option<(Quad, bool)>,
+    /// The plane track's polygon space is the runway plane in metres (a
+    /// detection with a camera pose started it).
+    plane_metric: bool,
     /// The plane track's last map (polygon space → frame, with its sign of w)
     /// and the image motion between its last two frames.
     plane_last: Option<(M3, f64)>,
@@ -449,6 +456,7 @@ impl Monitor {
             tracker_scale: 1,
             plane_track: None,
             plane_corners: None,
+            plane_metric: false,
             plane_last: None,
             plane_motion: None,
             plane_att: [None, None],
@@ -879,19 +887,31 @@ impl Monitor {
                     }
                 };
                 c.h = compose(&step, &c.h);
-                let placed = (time_s - c.since_s <= max_age)
-                    .then(|| map_polygon(&c.h, &q, c.w_sign))
-                    .flatten()
+                let visible = map_polygon(&c.h, &q, c.w_sign)
                     .and_then(|(_, mapped, _)| visible_bbox(&mapped, w, h))
                     .filter(|b| bbox_area(b) >= self.cfg.detect.min_area_px);
-                match placed {
+                let lit = match (visible, &self.plane, self.cfg.detect.lights) {
+                    (Some(b), Some(geo), true) if self.plane_metric => {
+                        inverse(&c.h).is_some_and(|g| {
+                            let roi = grow(b, 0.1, w, h);
+                            edges_lit(img, roi, &g, c.w_sign, &geo.model).is_ok()
+                        })
+                    }
+                    _ => false,
+                };
+                if lit {
+                    c.since_s = time_s;
+                }
+                match visible.filter(|_| time_s - c.since_s <= max_age) {
                     Some(b) => {
                         tracked = Some((b, 0.0));
                         coasting = true;
-                        rec.note = Some(
+                        rec.note = Some(if lit {
+                            "plane track lost at the frame's side; coasting, the edge lights along both sides".into()
+                        } else {
                             "plane track lost at the frame's side; coasting on its last motion"
-                                .into(),
-                        );
+                                .into()
+                        });
                     }
                     None => self.coast = None,
                 }
@@ -1282,6 +1302,7 @@ impl Monitor {
                 PlaneTrack::start(img, b, d.h, d.w_sign, self.cfg.track.planar_max_px);
             if self.plane_track.is_some() {
                 self.plane_corners = Some(self.polygon_space(d));
+                self.plane_metric = self.plane.is_some() && d.pose.is_some();
                 self.tracker = None;
                 return;
             }
