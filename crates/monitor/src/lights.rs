@@ -78,6 +78,12 @@ const MIN_EDGE_REACH: f64 = 0.35;
 /// the next distance: two lights of a row, which ICAO spaces 60 m apart at most.
 const EDGE_TOLERANCE_M: f64 = 5.0;
 const MIN_EDGE_SPAN_M: f64 = 100.0;
+/// ... and the rows fitted may turn at most this far (tangent, about 3°) from
+/// the prediction.
+const MAX_EDGE_TURN: f64 = 0.05;
+/// Elevated edge lights stand on frangible fittings a few tens of centimetres
+/// tall; their lamps are taken this high above the runway.
+const EDGE_LIGHT_HEIGHT_M: f64 = 0.3;
 
 /// The runway found from its lights.
 #[derive(Debug, Clone, Copy)]
@@ -140,24 +146,28 @@ pub(crate) fn detect_lights(
     })
 }
 
-/// Whether the edge lights in `img` (within `roi`) follow both long sides of
-/// the runway where `to_ground` puts it: the map from frame pixels to the
-/// runway plane (homogeneous; in front of the camera where `w` has the sign
-/// `w_sign`), for `model`. On each side, at least `MIN_EDGE_PIXELS` light pixels
-/// must lie within `EDGE_TOLERANCE_M` of the row of edge lights beside the
-/// runway's length, spread along at least `MIN_EDGE_SPAN_M`.
+/// The runway's edge lights in `img` (within `roi`) along both long sides of
+/// the runway where `to_pixels` puts it: the map from the runway plane to frame
+/// pixels (homogeneous, `w` of the sign `w_sign` in front of the camera), for
+/// `model` seen through `lens`. On each side, at least `MIN_EDGE_PIXELS` light
+/// pixels must lie within `EDGE_TOLERANCE_M` of the row of edge lights beside
+/// the runway's length, spread along at least `MIN_EDGE_SPAN_M`.
 ///
-/// This confirms a predicted runway past its threshold, where the lights
-/// detector (which needs the threshold bar) no longer sees one. Two parallel
-/// rows fix no position along the runway, so it confirms and places nothing.
+/// This follows a predicted runway past its threshold, where the lights
+/// detector (which needs the threshold bar) no longer sees one. The answer is
+/// the rigid motion of the runway plane (homogeneous, runway-frame metres) that
+/// takes the predicted ground onto the rows: a shift across the runway and a
+/// turn about the centre line, fitted by least squares with both rows weighing
+/// the same. Two parallel rows fix no position along the runway, so nothing
+/// moves along it.
 pub(crate) fn edges_lit(
     img: &RgbImage,
     roi: [f64; 4],
-    to_ground: &[[f64; 3]; 3],
+    to_pixels: &[[f64; 3]; 3],
     w_sign: f64,
+    lens: &Lens,
     model: &RunwayModel,
-) -> Result<(), String> {
-    let (lights, _) = light_pixels(img, Some(roi))?;
+) -> Result<Matrix3<f64>, String> {
     let c = model.corners;
     // Along the runway from the near-left corner, and across it to the right.
     let (along, across) = (sub(c[1], c[0]), sub(c[3], c[0]));
@@ -166,42 +176,133 @@ pub(crate) fn edges_lit(
         return Err("degenerate runway model".into());
     }
     let (a, e) = (scale(along, 1.0 / len), scale(across, 1.0 / width));
-    // Per side: the smallest and largest distance along, and the count.
-    let mut sides = [(f64::INFINITY, f64::NEG_INFINITY, 0usize); 2];
-    let m = to_ground;
-    for p in &lights {
-        let w = m[2][0] * p[0] + m[2][1] * p[1] + m[2][2];
-        if !(w * w_sign > 0.0) {
-            continue;
+    let m = light_plane(to_pixels, w_sign, lens).ok_or("the predicted map has no camera pose")?;
+    let (lights, _) = light_pixels(img, Some(roi))?;
+    // The lights on their plane: (along, across) from the near-left corner,
+    // and the weight of each in the fit. A pixel's w is proportional to the
+    // inverse of its depth, so w² weighs the residuals as pixels across the
+    // image would: a far light's position on the ground spreads over metres.
+    let ground: Vec<(Px, f64)> = lights
+        .iter()
+        .filter_map(|p| {
+            let q = m * Vector3::new(p[0], p[1], 1.0);
+            if !(q[2] > 0.0) {
+                return None;
+            }
+            let g = [q[0] / q[2], q[1] / q[2]];
+            let r = [dot(sub(g, c[0]), a), dot(sub(g, c[0]), e)];
+            (0.0..=len).contains(&r[0]).then_some((r, q[2] * q[2]))
+        })
+        .collect();
+    // The rows stand EDGE_LIGHT_OFFSET_M outside the edges.
+    let rows = [-EDGE_LIGHT_OFFSET_M, width + EDGE_LIGHT_OFFSET_M];
+    // Twice: the lights within the tolerance of the rows as predicted, then
+    // of the rows after the first fit.
+    let (mut shift, mut turn, mut pivot) = (0.0, 0.0, 0.0);
+    for _ in 0..2 {
+        let moved = |q: &Px| q[1] + shift + turn * (q[0] - pivot);
+        let mut sides: [Vec<(Px, f64)>; 2] = [Vec::new(), Vec::new()];
+        for (q, wt) in &ground {
+            if let Some(k) = (0..2).find(|&k| (moved(q) - rows[k]).abs() <= EDGE_TOLERANCE_M) {
+                // The residual: how far across the light must move onto its row.
+                sides[k].push(([q[0], rows[k] - q[1]], *wt));
+            }
         }
-        let g = [
-            (m[0][0] * p[0] + m[0][1] * p[1] + m[0][2]) / w,
-            (m[1][0] * p[0] + m[1][1] * p[1] + m[1][2]) / w,
-        ];
-        let (x, y) = (dot(sub(g, c[0]), a), dot(sub(g, c[0]), e));
-        if !(0.0..=len).contains(&x) {
-            continue;
+        // Per side: the weighted mean distance along and residual.
+        let mut means = [[0.0; 2]; 2];
+        for (k, name) in ["left", "right"].iter().enumerate() {
+            let side = &sides[k];
+            let (lo, hi) = side
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (q, _)| {
+                    (lo.min(q[0]), hi.max(q[0]))
+                });
+            if side.len() < MIN_EDGE_PIXELS || hi - lo < MIN_EDGE_SPAN_M {
+                return Err(format!(
+                    "the {name} edge has {} light pixels spread over {:.0} m",
+                    side.len(),
+                    (hi - lo).max(0.0)
+                ));
+            }
+            let total: f64 = side.iter().map(|r| r.1).sum();
+            if !(total > 0.0 && total.is_finite()) {
+                return Err(format!("the {name} edge's lights carry no weight"));
+            }
+            for (q, wt) in side {
+                means[k][0] += wt * q[0] / total;
+                means[k][1] += wt * q[1] / total;
+            }
         }
-        // The rows stand EDGE_LIGHT_OFFSET_M outside the edges.
-        let side = if (y + EDGE_LIGHT_OFFSET_M).abs() <= EDGE_TOLERANCE_M {
-            0
-        } else if (y - width - EDGE_LIGHT_OFFSET_M).abs() <= EDGE_TOLERANCE_M {
-            1
-        } else {
-            continue;
-        };
-        let s = &mut sides[side];
-        *s = (s.0.min(x), s.1.max(x), s.2 + 1);
+        // The turn from the spread along each row, each row weighing the same;
+        // the shift at the rows' mean distance along.
+        let (mut sxx, mut sxr) = (0.0, 0.0);
+        for (side, mean) in sides.iter().zip(&means) {
+            let total: f64 = side.iter().map(|r| r.1).sum();
+            for (q, wt) in side {
+                let dx = q[0] - mean[0];
+                sxx += wt / total * dx * dx;
+                sxr += wt / total * dx * (q[1] - mean[1]);
+            }
+        }
+        turn = if sxx > 0.0 { sxr / sxx } else { 0.0 };
+        pivot = (means[0][0] + means[1][0]) / 2.0;
+        shift = means
+            .iter()
+            .map(|mn| mn[1] + turn * (pivot - mn[0]))
+            .sum::<f64>()
+            / 2.0;
     }
-    for (name, (lo, hi, n)) in ["left", "right"].iter().zip(sides) {
-        if n < MIN_EDGE_PIXELS || hi - lo < MIN_EDGE_SPAN_M {
-            return Err(format!(
-                "the {name} edge has {n} light pixels spread over {:.0} m",
-                (hi - lo).max(0.0)
-            ));
-        }
+    if !(shift.abs() <= EDGE_TOLERANCE_M && turn.abs() <= MAX_EDGE_TURN) {
+        return Err(format!(
+            "the rows are {shift:.1} m across and {:.1} deg off the prediction",
+            turn.atan().to_degrees()
+        ));
     }
-    Ok(())
+    // In (along, across) coordinates: turn about the centre line at the
+    // rows' mean distance along, then shift across.
+    let (sn, cs) = turn.atan().sin_cos();
+    let ay = width / 2.0;
+    let local = Matrix3::new(
+        cs,
+        -sn,
+        pivot - cs * pivot + sn * ay,
+        sn,
+        cs,
+        ay - sn * pivot - cs * ay + shift,
+        0.0,
+        0.0,
+        1.0,
+    );
+    // Runway frame ← (along, across): columns a, e and the corner.
+    let basis = Matrix3::new(a[0], e[0], c[0][0], a[1], e[1], c[0][1], 0.0, 0.0, 1.0);
+    let inv = basis.try_inverse().ok_or("degenerate runway model")?;
+    Ok(basis * local * inv)
+}
+
+/// Frame pixels → the plane of the edge lights' fittings, `EDGE_LIGHT_HEIGHT_M`
+/// above the runway (runway-frame metres, homogeneous, `w` positive in front
+/// of the camera), from the runway plane's map `to_pixels` (sign `w_sign`).
+/// Back-projected onto the runway itself, an elevated light lands beyond its
+/// foot, away from the camera: at a few metres' height that is metres across.
+fn light_plane(to_pixels: &[[f64; 3]; 3], w_sign: f64, lens: &Lens) -> Option<Matrix3<f64>> {
+    let k = Matrix3::new(lens.fx, 0.0, lens.cx, 0.0, lens.fy, lens.cy, 0.0, 0.0, 1.0);
+    let h = Matrix3::from_fn(|i, j| to_pixels[i][j] * w_sign);
+    // K⁻¹ H = λ [r1 r2 t] with λ > 0 once w is positive in front.
+    let m = k.try_inverse()? * h;
+    let lambda = (m.column(0).norm() + m.column(1).norm()) / 2.0;
+    if !(lambda > 0.0 && lambda.is_finite()) {
+        return None;
+    }
+    let (r1, r2, t) = (
+        m.column(0) / lambda,
+        m.column(1) / lambda,
+        m.column(2) / lambda,
+    );
+    // The runway frame's z is up, and r3 = r1 × r2 is where it points in the camera.
+    let lifted = t + r1.cross(&r2) * EDGE_LIGHT_HEIGHT_M;
+    let hl = k * Matrix3::from_columns(&[r1, r2, lifted]);
+    let inv = hl.try_inverse()?;
+    inv.iter().all(|v| v.is_finite()).then_some(inv)
 }
 
 /// The light pixels (any colour, not green) and the green ones, full-image pixels.
@@ -698,6 +799,11 @@ mod tests {
     /// edges, green threshold lights every 3 m and approach lights on the centre
     /// line before the threshold, each a 3×3 spot (unless `no_bar`).
     fn frame(pose: &PlanePose, ground: u8, no_bar: bool) -> RgbImage {
+        frame_at(pose, ground, no_bar, 0.0)
+    }
+
+    /// [`frame`] with the edge lights' lamps `edge_z` m above the runway.
+    fn frame_at(pose: &PlanePose, ground: u8, no_bar: bool, edge_z: f64) -> RgbImage {
         let (l, m) = (lens(), model());
         let mut img = RgbImage::from_fn(W, H, |x, y| {
             let v = ground
@@ -705,9 +811,12 @@ mod tests {
                 .saturating_sub(5);
             Rgb([v, v, v.saturating_sub(4)])
         });
-        let mut put = |g: [f64; 2], c: [u8; 3]| {
-            let Some(q) = pose.project(g) else { return };
-            let p = l.normalised_to_pixel(q[0], q[1]);
+        let mut put = |g: [f64; 2], z: f64, c: [u8; 3]| {
+            let q = pose.rot * Vector3::new(g[0], g[1], z) + pose.t;
+            if !(q[2] > 0.0) {
+                return;
+            }
+            let p = l.normalised_to_pixel(q[0] / q[2], q[1] / q[2]);
             let (x, y) = (p[0].round() as i64, p[1].round() as i64);
             for dy in -1..=1 {
                 for dx in -1..=1 {
@@ -722,19 +831,19 @@ mod tests {
         let mut x = xn;
         while x <= xf {
             for s in [-1.0, 1.0] {
-                put([x, s * (hw + EDGE_LIGHT_OFFSET_M)], [255, 245, 220]);
+                put([x, s * (hw + EDGE_LIGHT_OFFSET_M)], edge_z, [255, 245, 220]);
             }
             x += 60.0;
         }
         if !no_bar {
             let mut y = -hw;
             while y <= hw + 1e-9 {
-                put([xn, y], [80, 255, 120]);
+                put([xn, y], 0.0, [80, 255, 120]);
                 y += 3.0;
             }
         }
         for k in 1..=20 {
-            put([xn - 30.0 * k as f64, 0.0], [255, 250, 240]);
+            put([xn - 30.0 * k as f64, 0.0], 0.0, [255, 250, 240]);
         }
         img
     }
@@ -831,56 +940,93 @@ mod tests {
         assert!(err.contains("beyond the bar"), "{err}");
     }
 
-    /// The map from frame pixels to the runway plane for a camera at `pose`
-    /// (through the lens), with its sign of w in front of the camera.
-    fn to_ground(pose: &PlanePose) -> ([[f64; 3]; 3], f64) {
+    /// The map from the runway plane to frame pixels for a camera at `pose`
+    /// (through the lens; w is the depth, positive in front).
+    fn to_pixels(pose: &PlanePose) -> Matrix3<f64> {
         let l = lens();
         let k = Matrix3::new(l.fx, 0.0, l.cx, 0.0, l.fy, l.cy, 0.0, 0.0, 1.0);
-        let g = Matrix3::from_fn(|i, j| pose.homography()[i][j]);
-        let inv = (k * g).try_inverse().unwrap();
-        // Ground → pixels has w = depth > 0 in front; its inverse keeps the sign.
-        (
-            std::array::from_fn(|i| std::array::from_fn(|j| inv[(i, j)])),
-            1.0,
-        )
+        k * Matrix3::from_fn(|i, j| pose.homography()[i][j])
+    }
+
+    fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+        std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+    }
+
+    /// Where `h` (runway plane → pixels) puts ground point `g`.
+    fn at(h: &Matrix3<f64>, g: [f64; 2]) -> [f64; 2] {
+        let p = h * Vector3::new(g[0], g[1], 1.0);
+        [p[0] / p[2], p[1] / p[2]]
     }
 
     #[test]
-    fn past_the_threshold_the_edge_lights_confirm_where_the_runway_is_predicted() {
+    fn past_the_threshold_the_edge_lights_put_a_predicted_runway_back_across() {
         // 150 m past the threshold, 8 m up: the bar is behind, the rows run ahead.
         let m = model();
-        let at = |lateral: f64| camera(m.corners[0][0].abs() - 150.0, 8.0, lateral, 3.0, 1.0);
-        let truth = at(0.0);
-        let img = frame(&truth, 30, true);
+        let pose = |lateral: f64| camera(m.corners[0][0].abs() - 150.0, 8.0, lateral, 3.0, 1.0);
+        let truth = to_pixels(&pose(0.0));
+        // The lamps on their fittings, as the fit expects them.
+        let img = frame_at(&pose(0.0), 30, true, EDGE_LIGHT_HEIGHT_M);
         let roi = [0.0, 0.0, W as f64, H as f64];
+        let lit =
+            |h: &Matrix3<f64>, img: &RgbImage| edges_lit(img, roi, &rows(h), 1.0, &lens(), &m);
         assert!(detect_lights(&img, None, &lens(), &m).is_err());
-        let (g, sign) = to_ground(&truth);
-        edges_lit(&img, roi, &g, sign, &m).unwrap();
-        // Predicted 3 m to one side: still within the tolerance.
-        let (g, sign) = to_ground(&at(3.0));
-        edges_lit(&img, roi, &g, sign, &m).unwrap();
+        // Ground points ahead on the runway, where the truth puts them and
+        // where a prediction corrected by the rows does.
+        let ahead = [[-100.0, 0.0], [0.0, 20.0], [300.0, -20.0], [900.0, 0.0]];
+        let error = |h: &Matrix3<f64>| {
+            ahead
+                .iter()
+                .map(|&g| {
+                    let (p, q) = (at(h, g), at(&truth, g));
+                    (p[0] - q[0]).hypot(p[1] - q[1])
+                })
+                .fold(0.0, f64::max)
+        };
+        // Predicted 3 m to one side (10+ px off ahead), or turned 1.5° about
+        // a point ahead: the rows put it back.
+        let turned = {
+            let (s, c) = 1.5f64.to_radians().sin_cos();
+            let turn = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
+            truth * turn
+        };
+        for predicted in [to_pixels(&pose(3.0)), turned] {
+            let before = error(&predicted);
+            let fix = lit(&predicted, &img).unwrap();
+            let after = error(&(predicted * fix.try_inverse().unwrap()));
+            assert!(before > 8.0 && after < 3.0, "{before:.1} -> {after:.1} px");
+        }
+        // The truth itself stays within 2 px.
+        let fix = lit(&truth, &img).unwrap();
+        assert!(error(&(truth * fix.try_inverse().unwrap())) < 2.0);
+        // Low and 30 m to the side, both rows on one side of the camera: the
+        // lamps' height, taken into account, pushes neither row away from it.
+        let side = camera(m.corners[0][0].abs() - 150.0, 5.0, 30.0, 3.0, 0.0);
+        let beside = frame_at(&side, 30, true, EDGE_LIGHT_HEIGHT_M);
+        let h = to_pixels(&side);
+        let fix = lit(&h, &beside).unwrap();
+        let moved = fix * Vector3::new(0.0, 0.0, 1.0);
+        assert!(moved[0].hypot(moved[1]) < 0.3, "{moved:?}");
         // 15 m to one side, a third of the width: the rows are not where predicted.
-        let (g, sign) = to_ground(&at(15.0));
-        assert!(edges_lit(&img, roi, &g, sign, &m).is_err());
+        assert!(lit(&to_pixels(&pose(15.0)), &img).is_err());
         // The sign of w flipped: every light behind the camera, nothing confirmed.
-        let (g, _) = to_ground(&truth);
-        let err = edges_lit(&img, roi, &g, -1.0, &m).unwrap_err();
-        assert!(err.contains("0 light pixels"), "{err}");
+        let back = edges_lit(&img, roi, &rows(&truth), -1.0, &lens(), &m);
+        assert!(back.is_err());
         // One row only (the right-hand lights painted over): not a runway.
         let mut one = img.clone();
-        let (g, sign) = to_ground(&truth);
+        let inv = truth.try_inverse().unwrap();
         for (x, y, p) in one.enumerate_pixels_mut() {
-            let (px, py) = (x as f64, y as f64);
-            let w = g[2][0] * px + g[2][1] * py + g[2][2];
-            let gy = (g[1][0] * px + g[1][1] * py + g[1][2]) / w;
-            if w * sign > 0.0 && gy < 0.0 {
+            let g = inv * Vector3::new(x as f64, y as f64, 1.0);
+            if g[2] > 0.0 && g[1] / g[2] < 0.0 {
                 *p = Rgb([30, 30, 30]);
             }
         }
-        assert!(edges_lit(&one, roi, &g, sign, &m).is_err());
+        assert!(lit(&truth, &one).is_err());
         // In daylight nothing stands out.
-        let day = frame(&truth, 140, true);
-        assert!(edges_lit(&day, roi, &g, sign, &m).is_err());
+        assert!(lit(
+            &truth,
+            &frame_at(&pose(0.0), 140, true, EDGE_LIGHT_HEIGHT_M)
+        )
+        .is_err());
     }
 
     #[test]

@@ -890,24 +890,37 @@ impl Monitor {
                 let visible = map_polygon(&c.h, &q, c.w_sign)
                     .and_then(|(_, mapped, _)| visible_bbox(&mapped, w, h))
                     .filter(|b| bbox_area(b) >= self.cfg.detect.min_area_px);
-                let lit = match (visible, &self.plane, self.cfg.detect.lights) {
+                // The edge lights put the prediction back across the runway.
+                let fix = match (visible, &self.plane, self.cfg.detect.lights) {
                     (Some(b), Some(geo), true) if self.plane_metric => {
-                        inverse(&c.h).is_some_and(|g| {
-                            let roi = grow(b, 0.1, w, h);
-                            edges_lit(img, roi, &g, c.w_sign, &geo.model).is_ok()
-                        })
+                        let roi = grow(b, 0.1, w, h);
+                        edges_lit(img, roi, &c.h, c.w_sign, &geo.lens, &geo.model)
+                            .ok()
+                            .and_then(|t| {
+                                inverse(&std::array::from_fn(|i| {
+                                    std::array::from_fn(|j| t[(i, j)])
+                                }))
+                            })
                     }
-                    _ => false,
+                    _ => None,
                 };
-                if lit {
-                    c.since_s = time_s;
-                }
+                let lit = fix.is_some();
+                let visible = match fix {
+                    Some(t_inv) => {
+                        c.h = compose(&c.h, &t_inv);
+                        c.since_s = time_s;
+                        map_polygon(&c.h, &q, c.w_sign)
+                            .and_then(|(_, mapped, _)| visible_bbox(&mapped, w, h))
+                            .filter(|b| bbox_area(b) >= self.cfg.detect.min_area_px)
+                    }
+                    None => visible,
+                };
                 match visible.filter(|_| time_s - c.since_s <= max_age) {
                     Some(b) => {
                         tracked = Some((b, 0.0));
                         coasting = true;
                         rec.note = Some(if lit {
-                            "plane track lost at the frame's side; coasting, the edge lights along both sides".into()
+                            "plane track lost at the frame's side; coasting, moved across onto the edge lights".into()
                         } else {
                             "plane track lost at the frame's side; coasting on its last motion"
                                 .into()
