@@ -741,9 +741,15 @@ fn pose_from(lens: &Lens, model: &RunwayModel, a: Px, b: Px, vp: Px) -> Result<P
         let e = (left - right).normalize();
         let z = d.cross(&e);
         let rot = Matrix3::from_columns(&[d, e, z]);
-        // The left row's near light: the near-left corner, moved out by the offset.
+        // The left row's near light: the near-left corner, moved out by the
+        // offset, its lamp above the runway.
         let corner = model.corners[0];
-        let t = left - rot * Vector3::new(corner[0], corner[1] + EDGE_LIGHT_OFFSET_M, 0.0);
+        let lamp = Vector3::new(
+            corner[0],
+            corner[1] + EDGE_LIGHT_OFFSET_M,
+            EDGE_LIGHT_HEIGHT_M,
+        );
+        let t = left - rot * lamp;
         let pose = PlanePose { rot, t };
         if pose.centre()[2] > 0.0 {
             return Ok(pose);
@@ -797,12 +803,13 @@ mod tests {
     /// A frame of brightness `ground` (with a fixed ±5 texture) showing, from
     /// `pose`, the lights of `model()`: edge lights every 60 m, 1.5 m outside the
     /// edges, green threshold lights every 3 m and approach lights on the centre
-    /// line before the threshold, each a 3×3 spot (unless `no_bar`).
+    /// line before the threshold, each a 3×3 spot (unless `no_bar`), every lamp
+    /// `EDGE_LIGHT_HEIGHT_M` above the runway.
     fn frame(pose: &PlanePose, ground: u8, no_bar: bool) -> RgbImage {
-        frame_at(pose, ground, no_bar, 0.0)
+        frame_at(pose, ground, no_bar, EDGE_LIGHT_HEIGHT_M)
     }
 
-    /// [`frame`] with the edge lights' lamps `edge_z` m above the runway.
+    /// [`frame`] with the lamps `edge_z` m above the runway.
     fn frame_at(pose: &PlanePose, ground: u8, no_bar: bool, edge_z: f64) -> RgbImage {
         let (l, m) = (lens(), model());
         let mut img = RgbImage::from_fn(W, H, |x, y| {
@@ -838,12 +845,12 @@ mod tests {
         if !no_bar {
             let mut y = -hw;
             while y <= hw + 1e-9 {
-                put([xn, y], 0.0, [80, 255, 120]);
+                put([xn, y], edge_z, [80, 255, 120]);
                 y += 3.0;
             }
         }
         for k in 1..=20 {
-            put([xn - 30.0 * k as f64, 0.0], 0.0, [255, 250, 240]);
+            put([xn - 30.0 * k as f64, 0.0], edge_z, [255, 250, 240]);
         }
         img
     }
@@ -888,6 +895,12 @@ mod tests {
             );
             assert!(fit.support > 2 * MIN_EDGE_PIXELS + MIN_BAR_PIXELS);
         }
+        // Close in and low, the lamps' 0.3 m is 4 % of the height: taken into
+        // account, the height comes out within 2 %.
+        let truth = camera(450.0, 8.0, 2.0, 2.0, 0.0);
+        let fit = detect_lights(&frame(&truth, 35, false), None, &lens(), &model()).unwrap();
+        let z = fit.pose.centre()[2];
+        assert!((z - 8.0).abs() < 0.16, "height {z:.2} for 8");
     }
 
     #[test]
