@@ -170,6 +170,11 @@ impl Config {
         check(d.min_matches >= 4, "detect.min_matches", "must be >= 4")?;
         check(d.min_inliers >= 4, "detect.min_inliers", "must be >= 4")?;
         check(
+            (0.0..=2.0).contains(&d.lamp_height_m),
+            "detect.lamp_height_m",
+            "must be between 0 and 2",
+        )?;
+        check(
             d.min_inlier_ratio >= 0.0 && d.min_inlier_ratio <= 1.0,
             "detect.min_inlier_ratio",
             "must be in [0, 1]",
@@ -479,6 +484,11 @@ pub struct DetectConfig {
     /// silent unless the lights are several times brighter than the scene
     /// (dusk, night).
     pub lights: bool,
+    /// Height of the runway lights' lamps above the runway, metres: elevated
+    /// edge lights stand on fittings a few tens of centimetres tall (0 for
+    /// inset lights). The lights' pose and the edge-light check past the
+    /// threshold back-project the lamps onto this plane.
+    pub lamp_height_m: f64,
     /// With the plane model: grow a RANSAC pose's support by guided matching.
     /// Every reference keypoint on the runway plane is projected into the
     /// frame, takes the nearest descriptor among the frame keypoints within
@@ -517,6 +527,7 @@ impl Default for DetectConfig {
             keyframe_max_chain: 20,
             plane_pose: true,
             lights: true,
+            lamp_height_m: 0.3,
             guided: false,
             guided_radius_px: 20.0,
             guided_ratio: 0.8,
@@ -835,6 +846,26 @@ mod tests {
     fn the_documented_example_is_the_default() {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/glidepath.toml");
         assert_eq!(Config::from_toml_file(&p).unwrap(), Config::default());
+        // And it lists every key: the file as written, not only as parsed
+        // with defaults filling the gaps.
+        fn keys(t: &toml::Table, at: &str, out: &mut Vec<String>) {
+            for (k, v) in t {
+                match v {
+                    toml::Value::Table(sub) => keys(sub, &format!("{at}{k}."), out),
+                    _ => out.push(format!("{at}{k}")),
+                }
+            }
+            out.sort();
+        }
+        let text = std::fs::read_to_string(&p).unwrap();
+        let (mut listed, mut all) = (Vec::new(), Vec::new());
+        keys(&toml::from_str(&text).unwrap(), "", &mut listed);
+        keys(
+            &toml::Table::try_from(Config::default()).unwrap(),
+            "",
+            &mut all,
+        );
+        assert_eq!(listed, all);
     }
 
     #[test]

@@ -81,9 +81,6 @@ const MIN_EDGE_SPAN_M: f64 = 100.0;
 /// ... and the rows fitted may turn at most this far (tangent, about 3°) from
 /// the prediction.
 const MAX_EDGE_TURN: f64 = 0.05;
-/// Elevated edge lights stand on frangible fittings a few tens of centimetres
-/// tall; their lamps are taken this high above the runway.
-const EDGE_LIGHT_HEIGHT_M: f64 = 0.3;
 
 /// The runway found from its lights.
 #[derive(Debug, Clone, Copy)]
@@ -105,6 +102,7 @@ pub(crate) fn detect_lights(
     roi: Option<[f64; 4]>,
     lens: &Lens,
     model: &RunwayModel,
+    lamp_m: f64,
 ) -> Result<LightsFit, String> {
     let (lights, green) = light_pixels(img, roi)?;
     let bar = find_bar(&green)?;
@@ -121,7 +119,7 @@ pub(crate) fn detect_lights(
             return Err("the edges do not converge beyond the bar".into());
         }
     }
-    let pose = pose_from(lens, model, edges[0].start, edges[1].start, vp)?;
+    let pose = pose_from(lens, model, lamp_m, edges[0].start, edges[1].start, vp)?;
     // The edge lights must reach a good part of the way to the far end.
     let far = [model.corners[1], model.corners[2]];
     for e in &edges {
@@ -167,6 +165,7 @@ pub(crate) fn edges_lit(
     w_sign: f64,
     lens: &Lens,
     model: &RunwayModel,
+    lamp_m: f64,
 ) -> Result<Matrix3<f64>, String> {
     let c = model.corners;
     // Along the runway from the near-left corner, and across it to the right.
@@ -176,7 +175,8 @@ pub(crate) fn edges_lit(
         return Err("degenerate runway model".into());
     }
     let (a, e) = (scale(along, 1.0 / len), scale(across, 1.0 / width));
-    let m = light_plane(to_pixels, w_sign, lens).ok_or("the predicted map has no camera pose")?;
+    let m = light_plane(to_pixels, w_sign, lens, lamp_m)
+        .ok_or("the predicted map has no camera pose")?;
     let (lights, _) = light_pixels(img, Some(roi))?;
     // The lights on their plane: (along, across) from the near-left corner,
     // and the weight of each in the fit. A pixel's w is proportional to the
@@ -279,12 +279,17 @@ pub(crate) fn edges_lit(
     Ok(basis * local * inv)
 }
 
-/// Frame pixels → the plane of the edge lights' fittings, `EDGE_LIGHT_HEIGHT_M`
+/// Frame pixels → the plane of the lamps, `lamp_m`
 /// above the runway (runway-frame metres, homogeneous, `w` positive in front
 /// of the camera), from the runway plane's map `to_pixels` (sign `w_sign`).
 /// Back-projected onto the runway itself, an elevated light lands beyond its
 /// foot, away from the camera: at a few metres' height that is metres across.
-fn light_plane(to_pixels: &[[f64; 3]; 3], w_sign: f64, lens: &Lens) -> Option<Matrix3<f64>> {
+fn light_plane(
+    to_pixels: &[[f64; 3]; 3],
+    w_sign: f64,
+    lens: &Lens,
+    lamp_m: f64,
+) -> Option<Matrix3<f64>> {
     let k = Matrix3::new(lens.fx, 0.0, lens.cx, 0.0, lens.fy, lens.cy, 0.0, 0.0, 1.0);
     let h = Matrix3::from_fn(|i, j| to_pixels[i][j] * w_sign);
     // K⁻¹ H = λ [r1 r2 t] with λ > 0 once w is positive in front.
@@ -299,7 +304,7 @@ fn light_plane(to_pixels: &[[f64; 3]; 3], w_sign: f64, lens: &Lens) -> Option<Ma
         m.column(2) / lambda,
     );
     // The runway frame's z is up, and r3 = r1 × r2 is where it points in the camera.
-    let lifted = t + r1.cross(&r2) * EDGE_LIGHT_HEIGHT_M;
+    let lifted = t + r1.cross(&r2) * lamp_m;
     let hl = k * Matrix3::from_columns(&[r1, r2, lifted]);
     let inv = hl.try_inverse()?;
     inv.iter().all(|v| v.is_finite()).then_some(inv)
@@ -715,7 +720,14 @@ fn intersect(a: &Edge, b: &Edge) -> Option<Px> {
 /// (pixels), with the rows' separation (the runway's width plus the lights'
 /// offset on both sides): the two rays meet the plane where their separation
 /// is that and perpendicular to the axis.
-fn pose_from(lens: &Lens, model: &RunwayModel, a: Px, b: Px, vp: Px) -> Result<PlanePose, String> {
+fn pose_from(
+    lens: &Lens,
+    model: &RunwayModel,
+    lamp_m: f64,
+    a: Px,
+    b: Px,
+    vp: Px,
+) -> Result<PlanePose, String> {
     let ray = |p: Px| -> Result<Vector3<f64>, String> {
         let (x, y) = lens
             .pixel_to_normalised(p[0], p[1])
@@ -744,11 +756,7 @@ fn pose_from(lens: &Lens, model: &RunwayModel, a: Px, b: Px, vp: Px) -> Result<P
         // The left row's near light: the near-left corner, moved out by the
         // offset, its lamp above the runway.
         let corner = model.corners[0];
-        let lamp = Vector3::new(
-            corner[0],
-            corner[1] + EDGE_LIGHT_OFFSET_M,
-            EDGE_LIGHT_HEIGHT_M,
-        );
+        let lamp = Vector3::new(corner[0], corner[1] + EDGE_LIGHT_OFFSET_M, lamp_m);
         let t = left - rot * lamp;
         let pose = PlanePose { rot, t };
         if pose.centre()[2] > 0.0 {
@@ -785,6 +793,8 @@ mod tests {
 
     const W: u32 = 640;
     const H: u32 = 360;
+    /// The lamps' height above the runway (`detect.lamp_height_m`'s default).
+    const LAMP: f64 = 0.3;
 
     fn lens() -> Lens {
         Lens {
@@ -804,9 +814,9 @@ mod tests {
     /// `pose`, the lights of `model()`: edge lights every 60 m, 1.5 m outside the
     /// edges, green threshold lights every 3 m and approach lights on the centre
     /// line before the threshold, each a 3×3 spot (unless `no_bar`), every lamp
-    /// `EDGE_LIGHT_HEIGHT_M` above the runway.
+    /// `LAMP` above the runway.
     fn frame(pose: &PlanePose, ground: u8, no_bar: bool) -> RgbImage {
-        frame_at(pose, ground, no_bar, EDGE_LIGHT_HEIGHT_M)
+        frame_at(pose, ground, no_bar, LAMP)
     }
 
     /// [`frame`] with the lamps `edge_z` m above the runway.
@@ -883,7 +893,7 @@ mod tests {
         ] {
             let truth = camera(dist, height, lateral, pitch, roll);
             let img = frame(&truth, 35, false);
-            let fit = detect_lights(&img, None, &lens(), &model())
+            let fit = detect_lights(&img, None, &lens(), &model(), LAMP)
                 .unwrap_or_else(|e| panic!("at {dist} m: {e}"));
             let err = corner_error(&fit.pose, &truth);
             assert!(err < 2.0, "at {dist} m the corners are {err:.2} px off");
@@ -898,7 +908,7 @@ mod tests {
         // Close in and low, the lamps' 0.3 m is 4 % of the height: taken into
         // account, the height comes out within 2 %.
         let truth = camera(450.0, 8.0, 2.0, 2.0, 0.0);
-        let fit = detect_lights(&frame(&truth, 35, false), None, &lens(), &model()).unwrap();
+        let fit = detect_lights(&frame(&truth, 35, false), None, &lens(), &model(), LAMP).unwrap();
         let z = fit.pose.centre()[2];
         assert!((z - 8.0).abs() < 0.16, "height {z:.2} for 8");
     }
@@ -923,7 +933,7 @@ mod tests {
             .iter()
             .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
         let roi = [x0 - 30.0, y0 - 30.0, x1 + 30.0, y1 + 30.0];
-        let fit = detect_lights(&img, Some(roi), &l, &model()).unwrap();
+        let fit = detect_lights(&img, Some(roi), &l, &model(), LAMP).unwrap();
         assert!(corner_error(&fit.pose, &truth) < 2.0);
     }
 
@@ -932,7 +942,7 @@ mod tests {
         // The same lights over a bright ground: not several times the median.
         let truth = camera(900.0, 47.0, 0.0, 5.0, 0.0);
         let img = frame(&truth, 140, false);
-        let err = detect_lights(&img, None, &lens(), &model()).unwrap_err();
+        let err = detect_lights(&img, None, &lens(), &model(), LAMP).unwrap_err();
         assert!(err.contains("too bright"), "{err}");
     }
 
@@ -940,7 +950,7 @@ mod tests {
     fn edge_lights_without_a_threshold_bar_are_not_a_runway() {
         let truth = camera(900.0, 47.0, 0.0, 5.0, 0.0);
         let img = frame(&truth, 35, true);
-        assert!(detect_lights(&img, None, &lens(), &model()).is_err());
+        assert!(detect_lights(&img, None, &lens(), &model(), LAMP).is_err());
     }
 
     #[test]
@@ -949,7 +959,7 @@ mod tests {
         for x in 300..340 {
             img.put_pixel(x, 200, Rgb([60, 255, 100]));
         }
-        let err = detect_lights(&img, None, &lens(), &model()).unwrap_err();
+        let err = detect_lights(&img, None, &lens(), &model(), LAMP).unwrap_err();
         assert!(err.contains("beyond the bar"), "{err}");
     }
 
@@ -978,11 +988,12 @@ mod tests {
         let pose = |lateral: f64| camera(m.corners[0][0].abs() - 150.0, 8.0, lateral, 3.0, 1.0);
         let truth = to_pixels(&pose(0.0));
         // The lamps on their fittings, as the fit expects them.
-        let img = frame_at(&pose(0.0), 30, true, EDGE_LIGHT_HEIGHT_M);
+        let img = frame_at(&pose(0.0), 30, true, LAMP);
         let roi = [0.0, 0.0, W as f64, H as f64];
-        let lit =
-            |h: &Matrix3<f64>, img: &RgbImage| edges_lit(img, roi, &rows(h), 1.0, &lens(), &m);
-        assert!(detect_lights(&img, None, &lens(), &m).is_err());
+        let lit = |h: &Matrix3<f64>, img: &RgbImage| {
+            edges_lit(img, roi, &rows(h), 1.0, &lens(), &m, LAMP)
+        };
+        assert!(detect_lights(&img, None, &lens(), &m, LAMP).is_err());
         // Ground points ahead on the runway, where the truth puts them and
         // where a prediction corrected by the rows does.
         let ahead = [[-100.0, 0.0], [0.0, 20.0], [300.0, -20.0], [900.0, 0.0]];
@@ -1014,7 +1025,7 @@ mod tests {
         // Low and 30 m to the side, both rows on one side of the camera: the
         // lamps' height, taken into account, pushes neither row away from it.
         let side = camera(m.corners[0][0].abs() - 150.0, 5.0, 30.0, 3.0, 0.0);
-        let beside = frame_at(&side, 30, true, EDGE_LIGHT_HEIGHT_M);
+        let beside = frame_at(&side, 30, true, LAMP);
         let h = to_pixels(&side);
         let fix = lit(&h, &beside).unwrap();
         let moved = fix * Vector3::new(0.0, 0.0, 1.0);
@@ -1022,7 +1033,7 @@ mod tests {
         // 15 m to one side, a third of the width: the rows are not where predicted.
         assert!(lit(&to_pixels(&pose(15.0)), &img).is_err());
         // The sign of w flipped: every light behind the camera, nothing confirmed.
-        let back = edges_lit(&img, roi, &rows(&truth), -1.0, &lens(), &m);
+        let back = edges_lit(&img, roi, &rows(&truth), -1.0, &lens(), &m, LAMP);
         assert!(back.is_err());
         // One row only (the right-hand lights painted over): not a runway.
         let mut one = img.clone();
@@ -1035,29 +1046,25 @@ mod tests {
         }
         assert!(lit(&truth, &one).is_err());
         // In daylight nothing stands out.
-        assert!(lit(
-            &truth,
-            &frame_at(&pose(0.0), 140, true, EDGE_LIGHT_HEIGHT_M)
-        )
-        .is_err());
+        assert!(lit(&truth, &frame_at(&pose(0.0), 140, true, LAMP)).is_err());
     }
 
     #[test]
     fn degenerate_input_is_an_error_not_a_panic() {
         let tiny = RgbImage::from_pixel(4, 4, Rgb([255, 255, 255]));
-        assert!(detect_lights(&tiny, None, &lens(), &model()).is_err());
+        assert!(detect_lights(&tiny, None, &lens(), &model(), LAMP).is_err());
         let dark = RgbImage::from_pixel(W, H, Rgb([0, 0, 0]));
-        assert!(detect_lights(&dark, None, &lens(), &model()).is_err());
+        assert!(detect_lights(&dark, None, &lens(), &model(), LAMP).is_err());
         // A region outside the frame, inside out, or not finite.
         for roi in [
             [900.0, 900.0, 950.0, 950.0],
             [300.0, 200.0, 100.0, 50.0],
             [f64::NAN, 0.0, f64::INFINITY, 10.0],
         ] {
-            assert!(detect_lights(&dark, Some(roi), &lens(), &model()).is_err());
+            assert!(detect_lights(&dark, Some(roi), &lens(), &model(), LAMP).is_err());
         }
         // Everything bright: too many light pixels (or none standing out).
         let white = RgbImage::from_pixel(W, H, Rgb([255, 255, 255]));
-        assert!(detect_lights(&white, None, &lens(), &model()).is_err());
+        assert!(detect_lights(&white, None, &lens(), &model(), LAMP).is_err());
     }
 }

@@ -894,7 +894,8 @@ impl Monitor {
                 let fix = match (visible, &self.plane, self.cfg.detect.lights) {
                     (Some(b), Some(geo), true) if self.plane_metric => {
                         let roi = grow(b, 0.1, w, h);
-                        edges_lit(img, roi, &c.h, c.w_sign, &geo.lens, &geo.model)
+                        let lamp = self.cfg.detect.lamp_height_m;
+                        edges_lit(img, roi, &c.h, c.w_sign, &geo.lens, &geo.model, lamp)
                             .ok()
                             .and_then(|t| {
                                 inverse(&std::array::from_fn(|i| {
@@ -1401,7 +1402,13 @@ impl Monitor {
             .plane
             .as_ref()
             .ok_or("needs runway.json and detect.plane_pose")?;
-        let found = detect_lights(img, roi, &geo.lens, &geo.model)?;
+        let found = detect_lights(
+            img,
+            roi,
+            &geo.lens,
+            &geo.model,
+            self.cfg.detect.lamp_height_m,
+        )?;
         let (w, h) = img.dimensions();
         let fit = self.fit_from_pose(geo, found.pose, found.support, w, h, sample)?;
         Ok(Detection {
