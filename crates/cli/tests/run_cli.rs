@@ -218,3 +218,81 @@ fn a_dusk_approach_whose_lights_leave_the_frame_still_lands() {
         &last[2], &last[0]
     );
 }
+
+/// Box IoU of two `[x0, y0, x1, y1]` boxes.
+fn iou(a: [f64; 4], b: [f64; 4]) -> f64 {
+    let iw = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let ih = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let i = iw * ih;
+    let u = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - i;
+    if u > 0.0 {
+        i / u
+    } else {
+        0.0
+    }
+}
+
+/// World 201 of `bench/worlds.sh`: a crosswind approach at night. The plane
+/// track loses the runway at the frame's side 265 m out; past the threshold
+/// the lights detector has no bar to find. The edge lights keep the coast on
+/// the runway to the end (without them it ended 100 m out).
+#[test]
+fn at_night_the_edge_lights_keep_the_runway_past_the_threshold() {
+    let dir = out_dir("night-201");
+    let sc = dir.join("sc");
+    run_ok(
+        glidepath()
+            .arg("sim")
+            .arg(&sc)
+            .args([
+                "--seed",
+                "201",
+                "--profile",
+                "crosswind",
+                "--weather",
+                "night",
+            ])
+            .args([
+                "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
+            ]),
+    );
+    run_logged(&sc, &dir);
+    let rows = |p: PathBuf| -> Vec<csv::StringRecord> {
+        let mut r = csv::Reader::from_path(p).unwrap();
+        r.records().map(|r| r.unwrap()).collect()
+    };
+    let (truth, results, log) = (
+        rows(sc.join("truth.csv")),
+        rows(dir.join("results.csv")),
+        rows(dir.join("notes.csv")),
+    );
+    let moved = log
+        .iter()
+        .filter(|r| r[5].contains("onto the edge lights"))
+        .count();
+    assert!(moved > 0, "no coasted frame followed the edge lights");
+    let num = |r: &csv::StringRecord, i: usize| r[i].parse::<f64>().unwrap();
+    // Bin D (the last 200 m): the runway reported and placed (IoU >= 0.5).
+    let (mut n, mut found, mut located) = (0, 0, 0);
+    for (t, r) in truth.iter().zip(&results) {
+        if num(t, 1) >= 200.0 || &t[2] != "1" {
+            continue;
+        }
+        n += 1;
+        if &r[1] == "1" {
+            found += 1;
+            let tb = [num(t, 4), num(t, 5), num(t, 6), num(t, 7)];
+            let rb = [num(r, 2), num(r, 3), num(r, 4), num(r, 5)];
+            located += usize::from(iou(tb, rb) >= 0.5);
+        }
+    }
+    assert!(n >= 20, "only {n} frames in bin D");
+    assert!(
+        found * 10 >= n * 9,
+        "runway found on {found} of {n} frames in bin D"
+    );
+    assert!(
+        located * 10 >= n * 8,
+        "runway placed on {located} of {n} frames in bin D"
+    );
+}
