@@ -123,6 +123,27 @@ fn sim(dir: &std::path::Path, seed: u64, scene_seed: u64) {
     );
 }
 
+/// The rows of a CSV file.
+fn records(p: PathBuf) -> Vec<csv::StringRecord> {
+    let mut r = csv::Reader::from_path(p).unwrap();
+    r.records().map(|r| r.unwrap()).collect()
+}
+
+/// World `seed` of `bench/worlds.sh`: a crosswind approach in `weather`,
+/// 200 frames at 5 fps, 640×360, with references.
+fn sim_world(sc: &std::path::Path, seed: u64, weather: &str) {
+    run_ok(
+        glidepath()
+            .arg("sim")
+            .arg(sc)
+            .args(["--seed", &seed.to_string()])
+            .args(["--profile", "crosswind", "--weather", weather])
+            .args([
+                "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
+            ]),
+    );
+}
+
 /// An approach flown with another airfield's references: no frame may report a
 /// runway, with the default settings or with guided matching on (which, before
 /// a seed below `min_inliers` had to gain 4 inliers, accepted one here at frame
@@ -187,25 +208,9 @@ fn another_airfield_s_references_find_no_runway() {
 fn a_dusk_approach_whose_lights_leave_the_frame_still_lands() {
     let dir = out_dir("dusk-105");
     let sc = dir.join("sc");
-    run_ok(
-        glidepath()
-            .arg("sim")
-            .arg(&sc)
-            .args([
-                "--seed",
-                "105",
-                "--profile",
-                "crosswind",
-                "--weather",
-                "dusk",
-            ])
-            .args([
-                "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
-            ]),
-    );
+    sim_world(&sc, 105, "dusk");
     run_logged(&sc, &dir);
-    let mut log = csv::Reader::from_path(dir.join("notes.csv")).unwrap();
-    let log: Vec<csv::StringRecord> = log.records().map(|r| r.unwrap()).collect();
+    let log = records(dir.join("notes.csv"));
     let confirmed = log
         .iter()
         .filter(|r| r[5].contains("chained from the runway's lights confirms"))
@@ -240,31 +245,12 @@ fn iou(a: [f64; 4], b: [f64; 4]) -> f64 {
 fn at_night_the_edge_lights_keep_the_runway_past_the_threshold() {
     let dir = out_dir("night-201");
     let sc = dir.join("sc");
-    run_ok(
-        glidepath()
-            .arg("sim")
-            .arg(&sc)
-            .args([
-                "--seed",
-                "201",
-                "--profile",
-                "crosswind",
-                "--weather",
-                "night",
-            ])
-            .args([
-                "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
-            ]),
-    );
+    sim_world(&sc, 201, "night");
     run_logged(&sc, &dir);
-    let rows = |p: PathBuf| -> Vec<csv::StringRecord> {
-        let mut r = csv::Reader::from_path(p).unwrap();
-        r.records().map(|r| r.unwrap()).collect()
-    };
     let (truth, results, log) = (
-        rows(sc.join("truth.csv")),
-        rows(dir.join("results.csv")),
-        rows(dir.join("notes.csv")),
+        records(sc.join("truth.csv")),
+        records(dir.join("results.csv")),
+        records(dir.join("notes.csv")),
     );
     let moved = log
         .iter()
