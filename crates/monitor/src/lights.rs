@@ -279,11 +279,12 @@ pub(crate) fn edges_lit(
     Ok(basis * local * inv)
 }
 
-/// Frame pixels → the plane of the lamps, `lamp_m`
-/// above the runway (runway-frame metres, homogeneous, `w` positive in front
-/// of the camera), from the runway plane's map `to_pixels` (sign `w_sign`).
-/// Back-projected onto the runway itself, an elevated light lands beyond its
-/// foot, away from the camera: at a few metres' height that is metres across.
+/// Frame pixels → the plane of the lamps, `lamp_m` above the runway
+/// (runway-frame metres, homogeneous, `w` positive in front of the camera),
+/// from the runway plane's map `to_pixels` (sign `w_sign`) and the camera pose
+/// it implies. Back-projected onto the runway itself, an elevated lamp lands
+/// beyond its foot, away from the camera: seen from a few metres up, metres
+/// across.
 fn light_plane(
     to_pixels: &[[f64; 3]; 3],
     w_sign: f64,

@@ -2172,12 +2172,6 @@ fn scale_changed(a: &BBox, b: &BBox, limit: f64) -> bool {
     r > limit || r < 1.0 / limit
 }
 
-/// Runway box `b` grown by `k` about the point `focus`. Approaching a runway,
-/// the image expands about the focus of expansion, the point the aircraft flies
-/// towards (the static point), by an amount proportional to inverse depth: the
-/// near end and the sides (the runway's nearer parts) move out, while the top
-/// edge is the far end, a runway length or more away, and hardly moves; it is
-/// kept.
 /// The static point moved across the image by the crab angle (track against
 /// heading): where the aircraft moves, so also the point the ground ahead grows
 /// from. `None` without telemetry or its track, below 3 m/s ground speed, or
@@ -2203,6 +2197,12 @@ fn flight_path_point(
     Some([sp[0] + camera.fx * crab.to_radians().tan(), sp[1]])
 }
 
+/// Runway box `b` grown by `k` about the point `focus`. Approaching a runway,
+/// the image expands about the focus of expansion, the point the aircraft flies
+/// towards (the flight-path point, see [`flight_path_point`]), by an amount
+/// proportional to inverse depth: the near end and the sides (the runway's
+/// nearer parts) move out, while the top edge is the far end, a runway length
+/// or more away, and hardly moves; it is kept.
 fn expand_about(b: &BBox, focus: [f64; 2], k: f64) -> BBox {
     if !(k.is_finite() && k > 0.0) {
         return *b;
