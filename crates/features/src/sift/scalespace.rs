@@ -439,39 +439,28 @@ fn blur_rows_generic(src: &Plane, y0: usize, k: &[f32], out: &mut [f32], dog: Op
     blur_rows_impl::<false, 32>(src, y0, k, out, dog)
 }
 
-/// Whether the AVX2 + FMA kernels can run here.
+/// Whether the AVX2 + FMA kernels can run here (x86_64 only; elsewhere the
+/// portable kernels run).
+#[cfg(target_arch = "x86_64")]
 #[inline]
 pub(crate) fn has_avx2_fma() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
 }
 
 /// Whether the AVX-512 (F, VL, BW, DQ) kernels can run here; the environment variable
 /// `GLIDEPATH_NO_AVX512` (any value) turns them off, to measure the AVX2 path.
+#[cfg(target_arch = "x86_64")]
 #[inline]
 pub(crate) fn has_avx512() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        static OK: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-        *OK.get_or_init(|| {
-            std::env::var_os("GLIDEPATH_NO_AVX512").is_none()
-                && has_avx2_fma()
-                && std::is_x86_feature_detected!("avx512f")
-                && std::is_x86_feature_detected!("avx512vl")
-                && std::is_x86_feature_detected!("avx512bw")
-                && std::is_x86_feature_detected!("avx512dq")
-        })
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    static OK: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *OK.get_or_init(|| {
+        std::env::var_os("GLIDEPATH_NO_AVX512").is_none()
+            && has_avx2_fma()
+            && std::is_x86_feature_detected!("avx512f")
+            && std::is_x86_feature_detected!("avx512vl")
+            && std::is_x86_feature_detected!("avx512bw")
+            && std::is_x86_feature_detected!("avx512dq")
+    })
 }
 
 fn blur_rows(src: &Plane, y0: usize, k: &[f32], out: &mut [f32], dog: Option<&mut [f32]>) {
