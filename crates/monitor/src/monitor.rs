@@ -195,8 +195,6 @@ const GUIDED_MIN_GAIN: usize = 4;
 /// the seed's inliers.
 const GUIDED_DISTANCE_SLACK: f32 = 1.25;
 
-/// The frame's keypoints: full-resolution pixels, and normalised image
-/// coordinates (undistorted) for the plane model.
 /// A frame's features that no reference matched, handed from `detect_sift`
 /// to the lights detector and a keyframe seeded by it (see `Monitor::detect`).
 struct UnmatchedFrame {
@@ -205,6 +203,8 @@ struct UnmatchedFrame {
     size: (u32, u32),
 }
 
+/// The frame's keypoints: full-resolution pixels, and normalised image
+/// coordinates (undistorted) for the plane model.
 struct FramePoints {
     pixels: Vec<[f64; 2]>,
     normalised: Vec<Option<[f64; 2]>>,
@@ -887,9 +887,14 @@ impl Monitor {
                     }
                 };
                 c.h = compose(&step, &c.h);
-                let visible = map_polygon(&c.h, &q, c.w_sign)
-                    .and_then(|(_, mapped, _)| visible_bbox(&mapped, w, h))
-                    .filter(|b| bbox_area(b) >= self.cfg.detect.min_area_px);
+                // The visible part of the runway the map puts in the frame.
+                let (sign, min_area) = (c.w_sign, self.cfg.detect.min_area_px);
+                let place = |hm: &M3| {
+                    map_polygon(hm, &q, sign)
+                        .and_then(|(_, mapped, _)| visible_bbox(&mapped, w, h))
+                        .filter(|b| bbox_area(b) >= min_area)
+                };
+                let visible = place(&c.h);
                 // The edge lights put the prediction back across the runway.
                 let fix = match (visible, &self.plane, self.cfg.detect.lights) {
                     (Some(b), Some(geo), true) if self.plane_metric => {
@@ -897,11 +902,7 @@ impl Monitor {
                         let lamp = self.cfg.detect.lamp_height_m;
                         edges_lit(img, roi, &c.h, c.w_sign, &geo.lens, &geo.model, lamp)
                             .ok()
-                            .and_then(|t| {
-                                inverse(&std::array::from_fn(|i| {
-                                    std::array::from_fn(|j| t[(i, j)])
-                                }))
-                            })
+                            .and_then(|t| inverse(&to_m3(&t)))
                     }
                     _ => None,
                 };
@@ -910,9 +911,7 @@ impl Monitor {
                     Some(t_inv) => {
                         c.h = compose(&c.h, &t_inv);
                         c.since_s = time_s;
-                        map_polygon(&c.h, &q, c.w_sign)
-                            .and_then(|(_, mapped, _)| visible_bbox(&mapped, w, h))
-                            .filter(|b| bbox_area(b) >= self.cfg.detect.min_area_px)
+                        place(&c.h)
                     }
                     None => visible,
                 };
@@ -2236,8 +2235,7 @@ fn camera_rotation(camera: &Camera, a: &Att, b: &Att) -> M3 {
     );
     let c = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0);
     let k_inv = k.try_inverse().unwrap_or_else(nalgebra::Matrix3::identity);
-    let m = k * c * b.transpose() * a * c.transpose() * k_inv;
-    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+    to_m3(&(k * c * b.transpose() * a * c.transpose() * k_inv))
 }
 
 /// Where across the image (pixel column) a point lies whose direction from the
@@ -2253,8 +2251,13 @@ fn threshold_u(camera: &Camera, ned: [f64; 3], s: &TelemetrySample) -> Option<f6
 /// The inverse of a 3×3 matrix, if it is invertible.
 fn inverse(m: &M3) -> Option<M3> {
     let n = nalgebra::Matrix3::from_fn(|i, j| m[i][j]).try_inverse()?;
-    let out: M3 = std::array::from_fn(|i| std::array::from_fn(|j| n[(i, j)]));
+    let out = to_m3(&n);
     out.iter().flatten().all(|v| v.is_finite()).then_some(out)
+}
+
+/// A nalgebra 3×3 matrix as a row-major array.
+fn to_m3(m: &nalgebra::Matrix3<f64>) -> M3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
 }
 
 /// `a · b`, scaled to unit Frobenius norm (a positive factor, so the sign of w is kept).
