@@ -4,13 +4,17 @@
 # night included), rendered once and run with the default settings. Nothing
 # in glidepath was tuned on them.
 #
-#   bench/worlds.sh [WORLDS_DIR] [OUT_DIR]
+#   bench/worlds.sh [WORLDS_DIR] [OUT_DIR] [-- extra `glidepath run` flags]
 #
 # Environment: GLIDEPATH (the binary; built in release by default), JOBS (2).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 worlds=${1:-$root/bench/out/worlds}
 out=${2:-$root/bench/out/worlds-results}
+shift $(( $# >= 2 ? 2 : $# )) || true
+[[ ${1:-} == -- ]] && shift
+# Extra run flags reach the workers through the environment (one per line).
+RUN_FLAGS=$(printf '%s\n' "$@")
 jobs=${JOBS:-2}
 if [[ -z ${GLIDEPATH:-} ]]; then
   (cd "$root" && cargo build --release -q -p glidepath-cli)
@@ -56,11 +60,12 @@ one() {
   mkdir -p "$out/$name"
   ln -sf "$(cd "$sc" && pwd)/truth.csv" "$out/$name/truth.csv"
   ln -sf "$(cd "$sc" && pwd)/scenario.json" "$out/$name/scenario.json"
-  "$GLIDEPATH" run "$sc" --out "$out/$name/results.csv" --threads 1 >"$out/$name/run.log" 2>&1 \
+  local flags=(); [[ -n $RUN_FLAGS ]] && mapfile -t flags <<<"$RUN_FLAGS"
+  "$GLIDEPATH" run "$sc" --out "$out/$name/results.csv" --threads 1 "${flags[@]}" >"$out/$name/run.log" 2>&1 \
     || { echo "FAILED: $name (see $out/$name/run.log)" >&2; return 1; }
   echo "$name: $(grep -m1 -i 'decision' "$out/$name/run.log" | tr -s ' ' || true)" >&2
 }
-export -f one; export GLIDEPATH worlds out
+export -f one; export GLIDEPATH worlds out RUN_FLAGS
 mkdir -p "$worlds" "$out"
 echo "$list" | xargs -P "$jobs" -L 1 bash -c 'one "$@"' _
 "$GLIDEPATH" eval "$out" --plot "$out/accuracy.png"

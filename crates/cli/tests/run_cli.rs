@@ -129,15 +129,15 @@ fn records(p: PathBuf) -> Vec<csv::StringRecord> {
     r.records().map(|r| r.unwrap()).collect()
 }
 
-/// World `seed` of `bench/worlds.sh`: a crosswind approach in `weather`,
+/// World `seed` of `bench/worlds.sh`: a `profile` approach in `weather`,
 /// 200 frames at 5 fps, 640×360, with references.
-fn sim_world(sc: &std::path::Path, seed: u64, weather: &str) {
+fn sim_world(sc: &std::path::Path, seed: u64, profile: &str, weather: &str) {
     run_ok(
         glidepath()
             .arg("sim")
             .arg(sc)
             .args(["--seed", &seed.to_string()])
-            .args(["--profile", "crosswind", "--weather", weather])
+            .args(["--profile", profile, "--weather", weather])
             .args([
                 "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
             ]),
@@ -208,7 +208,7 @@ fn another_airfield_s_references_find_no_runway() {
 fn a_dusk_approach_whose_lights_leave_the_frame_still_lands() {
     let dir = out_dir("dusk-105");
     let sc = dir.join("sc");
-    sim_world(&sc, 105, "dusk");
+    sim_world(&sc, 105, "crosswind", "dusk");
     run_logged(&sc, &dir);
     let log = records(dir.join("notes.csv"));
     let confirmed = log
@@ -245,7 +245,7 @@ fn iou(a: [f64; 4], b: [f64; 4]) -> f64 {
 fn at_night_the_edge_lights_keep_the_runway_past_the_threshold() {
     let dir = out_dir("night-201");
     let sc = dir.join("sc");
-    sim_world(&sc, 201, "night");
+    sim_world(&sc, 201, "crosswind", "night");
     run_logged(&sc, &dir);
     let (truth, results, log) = (
         records(sc.join("truth.csv")),
@@ -281,4 +281,73 @@ fn at_night_the_edge_lights_keep_the_runway_past_the_threshold() {
         located * 10 >= n * 8,
         "runway placed on {located} of {n} frames in bin D"
     );
+}
+
+/// World 107 of `bench/worlds.sh`: a nominal approach in rain. Beyond 1000 m
+/// each frame gives 6 or 7 ratio-test matches, fewer than a detection needs;
+/// pooled over the last frames that found nothing (`detect.pool_frames`) they
+/// place the runway. Bin A (1300-1000 m): found on 12 fewer frames without
+/// pooling (73 %), on all with it when this test was written.
+#[test]
+fn far_out_in_rain_pooled_matches_find_the_runway() {
+    let dir = out_dir("rain-107");
+    let sc = dir.join("sc");
+    sim_world(&sc, 107, "nominal", "rain");
+    let truth = records(sc.join("truth.csv"));
+    let num = |r: &csv::StringRecord, i: usize| r[i].parse::<f64>().unwrap();
+    // (frames in bin A, found, placed with IoU >= 0.5) for one run.
+    let bin_a = |results: &[csv::StringRecord]| {
+        let (mut n, mut found, mut located) = (0, 0, 0);
+        for (t, r) in truth.iter().zip(results) {
+            let d = num(t, 1);
+            if !(1000.0..1300.0).contains(&d) || &t[2] != "1" {
+                continue;
+            }
+            n += 1;
+            if &r[1] == "1" {
+                found += 1;
+                let tb = [num(t, 4), num(t, 5), num(t, 6), num(t, 7)];
+                let rb = [num(r, 2), num(r, 3), num(r, 4), num(r, 5)];
+                located += usize::from(iou(tb, rb) >= 0.5);
+            }
+        }
+        (n, found, located)
+    };
+    run_logged(&sc, &dir);
+    let log = records(dir.join("notes.csv"));
+    let pooled = log
+        .iter()
+        .filter(|r| r[5].contains("frames pooled"))
+        .count();
+    assert!(pooled > 0, "no detection from pooled matches");
+    let (n, found, located) = bin_a(&records(dir.join("results.csv")));
+    assert!(n >= 30, "only {n} frames in bin A");
+    assert!(
+        found * 100 >= n * 95,
+        "found on {found} of {n} frames in bin A"
+    );
+    assert!(
+        located * 100 >= n * 90,
+        "placed on {located} of {n} frames in bin A"
+    );
+    // Without pooling the same frames lose the runway for a while.
+    let off = dir.join("off.toml");
+    std::fs::write(&off, "[detect]\npool_frames = 0\n").unwrap();
+    let results = dir.join("off.csv");
+    run_ok(
+        glidepath()
+            .arg("run")
+            .arg(&sc)
+            .arg("--out")
+            .arg(&results)
+            .arg("--config")
+            .arg(&off)
+            .args(["--quiet", "--threads", "1"]),
+    );
+    let (_, found_off, _) = bin_a(&records(results));
+    assert!(
+        found_off + 5 <= found,
+        "without pooling found on {found_off} of {n} frames, with it on {found}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

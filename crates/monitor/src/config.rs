@@ -169,6 +169,17 @@ impl Config {
         )?;
         check(d.min_matches >= 4, "detect.min_matches", "must be >= 4")?;
         check(d.min_inliers >= 4, "detect.min_inliers", "must be >= 4")?;
+        check(d.pool_frames <= 8, "detect.pool_frames", "must be <= 8")?;
+        check(
+            d.pool_max_age_s > 0.0 && d.pool_max_age_s <= 10.0,
+            "detect.pool_max_age_s",
+            "must be in (0, 10]",
+        )?;
+        check(
+            d.pool_min_current >= 4,
+            "detect.pool_min_current",
+            "must be >= 4",
+        )?;
         check(
             (0.0..=2.0).contains(&d.lamp_height_m),
             "detect.lamp_height_m",
@@ -505,6 +516,19 @@ pub struct DetectConfig {
     /// Guided matching's ratio test, against the second nearest descriptor
     /// within the radius.
     pub guided_ratio: f32,
+    /// With the plane model and telemetry attitude: when a full-frame search
+    /// finds no runway, pool its ratio-test matches with those of up to this
+    /// many earlier full-frame searches that found none (within
+    /// `pool_max_age_s`), each moved into this frame by the camera's rotation
+    /// between the two attitudes, and fit the pose to all of them. The pose
+    /// needs `min_inliers` distinct reference keypoints among its inliers, at
+    /// least `pool_min_current` of its inliers from this frame, and passes
+    /// every check a single frame's pose does (0 disables).
+    pub pool_frames: usize,
+    /// Oldest frame pooled, seconds before this one.
+    pub pool_max_age_s: f64,
+    /// Inliers of a pooled pose that must come from this frame's own matches.
+    pub pool_min_current: usize,
 }
 
 impl Default for DetectConfig {
@@ -531,6 +555,9 @@ impl Default for DetectConfig {
             guided: false,
             guided_radius_px: 20.0,
             guided_ratio: 0.8,
+            pool_frames: 3,
+            pool_max_age_s: 1.0,
+            pool_min_current: 4,
         }
     }
 }
@@ -807,6 +834,16 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("track.planar_refine_on_scale"), "{err}");
+        for (line, key) in [
+            ("pool_frames = 9", "detect.pool_frames"),
+            ("pool_max_age_s = 0.0", "detect.pool_max_age_s"),
+            ("pool_min_current = 3", "detect.pool_min_current"),
+        ] {
+            let err = Config::from_toml_str(&format!("[detect]\n{line}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains(key), "{line}: {err}");
+        }
     }
 
     #[test]

@@ -18,7 +18,7 @@ use crate::geometry::{
 use crate::guided::{guided_matches, FrameGrid, GuideFrame, GuideSource, Radii};
 use crate::library::{Reference, ReferenceLibrary};
 use crate::lights::{detect_lights, edges_lit};
-use crate::plane::{dlt, fit_plane_pose, polish, Ground, PlanePose, PlaneRansac};
+use crate::plane::{dlt, fit_plane_pose, polish, Ground, PlaneFit, PlanePose, PlaneRansac};
 use crate::plane_track::{plane_confidence, PlaneTrack};
 use crate::pose::PoseEstimator;
 use crate::raster::{downscale_rgb, gray_crop};
@@ -90,6 +90,8 @@ struct Detection {
     /// Chained from a keyframe the lights seeded (see `Monitor::detect`): it
     /// may only confirm a track it agrees with, never place or replace one.
     confirm_only: bool,
+    /// Fitted to the matches of this many frames (see [`PoolFrame`]); 1 for one frame.
+    pooled_frames: usize,
 }
 
 /// A runway leaving the frame through a side takes the plane track's corners
@@ -194,6 +196,26 @@ const GUIDED_MIN_GAIN: usize = 4;
 /// A guided match's descriptor distance may be this many times the largest of
 /// the seed's inliers.
 const GUIDED_DISTANCE_SLACK: f32 = 1.25;
+
+/// The ratio-test matches of a full-frame search that found no runway, kept
+/// for pooling with the next ones (`detect.pool_frames`): one far or hazy
+/// frame gives 5 to 7 correct matches, fewer than a detection needs, but the
+/// same runway seen a moment later gives others. A past frame's points reach
+/// the present through the camera's rotation between the two attitudes; the
+/// translation is neglected. Measured on the runway corners 1 km out at 5 fps:
+/// 0.7-2.2 px off two or three frames back on a straight approach, within RANSAC's
+/// threshold, but 1-4 px one frame back and 4-12 px two or three back in the
+/// turn onto final, where the older frames' matches then drop out as outliers.
+struct PoolFrame {
+    time_s: f64,
+    attitude: Att,
+    /// Per library reference (its index): the matches.
+    matches: Vec<(usize, Vec<PoolMatch>)>,
+}
+
+/// A pooled match: the reference keypoint, its plane point, and the
+/// normalised frame point it matched.
+type PoolMatch = (usize, Ground, [f64; 2]);
 
 /// A frame's features that no reference matched, handed from `detect_sift`
 /// to the lights detector and a keyframe seeded by it (see `Monitor::detect`).
@@ -360,6 +382,13 @@ pub struct Monitor {
     last_confirmed_t: Option<f64>,
     last_ref: Option<usize>,
     keyframe: Option<Keyframe>,
+    /// Recent full-frame searches that found no runway, oldest first (see [`PoolFrame`]).
+    pool: Vec<PoolFrame>,
+    /// The time of the frame being processed, seconds.
+    now_s: f64,
+    /// No track, plane track or coast placed the runway on this frame: the
+    /// detection is an acquisition (the only one that pools, see [`PoolFrame`]).
+    acquiring: bool,
     /// The runway's growth rate from the last two detections: d ln(size) / dt, 1/s.
     growth: Option<f64>,
     seen_telemetry: bool,
@@ -471,6 +500,9 @@ impl Monitor {
             last_confirmed_t: None,
             last_ref: None,
             keyframe: None,
+            pool: Vec::new(),
+            now_s: 0.0,
+            acquiring: true,
             growth: None,
             seen_telemetry: false,
             was_active: false,
@@ -512,6 +544,7 @@ impl Monitor {
         self.last_confirmed_t = None;
         self.last_ref = None;
         self.keyframe = None;
+        self.pool.clear();
         self.growth = None;
         self.det_pose = None;
         self.pose_velocity = None;
@@ -744,6 +777,7 @@ impl Monitor {
     ) {
         let (w, h) = (img.width() as f64, img.height() as f64);
         self.frame_pose = None;
+        self.now_s = time_s;
         // Drop a box track that no detection has confirmed for too long. (A
         // plane track checks itself on every frame against the frame its
         // detection established and ends when its corners stop agreeing.)
@@ -982,6 +1016,7 @@ impl Monitor {
 
         if need_detect {
             self.stats.detect_runs += 1;
+            self.acquiring = tracked.is_none();
             // Region of interest around the predicted runway while the track is good.
             let roi = match (tracked, self.cfg.detect.roi_margin > 0.0) {
                 (Some((b, _)), true) => Some(grow(b, self.roi_margin(), w, h)),
@@ -1164,6 +1199,12 @@ impl Monitor {
                             self.last_ref = Some(d.lib_index);
                         } else if rec.note.is_none() {
                             rec.note = Some("runway found from its lights".into());
+                        }
+                        if d.pooled_frames > 1 {
+                            rec.note.get_or_insert(format!(
+                                "runway found from the matches of {} frames pooled ({} inliers, {} from this frame)",
+                                d.pooled_frames, d.inliers, d.strength
+                            ));
                         }
                         self.det_box = Some(d.bbox);
                         self.det_corners = d.corners;
@@ -1425,6 +1466,7 @@ impl Monitor {
             frame_features: None,
             lights: true,
             confirm_only: false,
+            pooled_frames: 1,
         })
     }
 
@@ -1565,6 +1607,30 @@ impl Monitor {
                 None => {}
             }
         }
+        // A full-frame search for a runway not yet found: its matches pool with
+        // the last ones that found nothing (see [`PoolFrame`]).
+        if roi.is_none() && self.acquiring && self.cfg.detect.pool_frames > 0 {
+            let now = self.pool_frame(&scored, &frame, sample);
+            if found.is_none() {
+                if let Some(now) = &now {
+                    match self.detect_pooled(now, f, w, h, sample) {
+                        Some(Ok(d)) => found = Some(d),
+                        Some(Err(e)) => why = format!("{why}; pooled: {e}"),
+                        None => {}
+                    }
+                }
+            }
+            if found.is_some() {
+                self.pool.clear();
+            } else if let Some(now) = now {
+                let (t, keep) = (self.now_s, self.cfg.detect.pool_frames);
+                // A second search of the same frame (after its region failed) replaces the first.
+                self.pool.retain(|p| p.time_s < t);
+                self.pool.push(now);
+                let extra = self.pool.len().saturating_sub(keep);
+                self.pool.drain(..extra);
+            }
+        }
         match found {
             Some(mut d) => {
                 if self.cfg.detect.keyframe_max_chain > 0 {
@@ -1581,6 +1647,169 @@ impl Monitor {
                 })),
             )),
         }
+    }
+
+    /// This frame's ratio-test matches with the plane points of their reference
+    /// keypoints, for pooling (None without the plane model or an attitude).
+    fn pool_frame(
+        &self,
+        scored: &[(usize, Vec<Match>)],
+        frame: &FramePoints,
+        sample: Option<&TelemetrySample>,
+    ) -> Option<PoolFrame> {
+        let geo = self.plane.as_ref()?;
+        let attitude = sample.and_then(attitude)?;
+        let matches = scored
+            .iter()
+            .filter_map(|(li, ms)| {
+                let ground = geo.references.get(*li)?.as_deref()?;
+                let pairs: Vec<_> = ms
+                    .iter()
+                    .filter_map(|m| {
+                        let g = (*ground.get(m.query)?)?;
+                        let n = (*frame.normalised.get(m.train)?)?;
+                        Some((m.query, g, n))
+                    })
+                    .collect();
+                (!pairs.is_empty()).then_some((*li, pairs))
+            })
+            .collect();
+        Some(PoolFrame {
+            time_s: self.now_s,
+            attitude,
+            matches,
+        })
+    }
+
+    /// The camera pose fitted to this frame's matches pooled with those of the
+    /// recent searches that found nothing (see [`PoolFrame`]), for the
+    /// references in this frame's order (the most matches first, three at most).
+    /// None when there is nothing to pool.
+    fn detect_pooled(
+        &self,
+        now: &PoolFrame,
+        factor: f64,
+        w: u32,
+        h: u32,
+        sample: Option<&TelemetrySample>,
+    ) -> Option<Result<Detection, String>> {
+        let geo = self.plane.as_ref()?;
+        let dc = &self.cfg.detect;
+        let past: Vec<(&PoolFrame, nalgebra::Matrix3<f64>)> = self
+            .pool
+            .iter()
+            .filter(|p| p.time_s < now.time_s && now.time_s - p.time_s <= dc.pool_max_age_s)
+            .map(|p| (p, ray_rotation(&p.attitude, &now.attitude)))
+            .collect();
+        if past.is_empty() {
+            return None;
+        }
+        let params = PlaneRansac {
+            threshold: dc.ransac_threshold_px * factor / geo.lens.fx.max(geo.lens.fy),
+            max_iters: dc.ransac_iters,
+            confidence: 0.995,
+            seed: 0x706f_6f6c,
+        };
+        let mut why: Vec<String> = Vec::new();
+        for (li, current) in now.matches.iter().take(3) {
+            if current.len() < dc.pool_min_current {
+                continue;
+            }
+            let (mut keys, mut ground, mut norm) = (Vec::new(), Vec::new(), Vec::new());
+            for &(k, g, n) in current {
+                keys.push(k);
+                ground.push(g);
+                norm.push(n);
+            }
+            let mut frames = 1;
+            for (p, r) in &past {
+                let Some((_, pairs)) = p.matches.iter().find(|(i, _)| i == li) else {
+                    continue;
+                };
+                frames += 1;
+                for &(k, g, n) in pairs {
+                    let v = r * nalgebra::Vector3::new(n[0], n[1], 1.0);
+                    if v[2] > 0.0 && (v[0] / v[2]).is_finite() && (v[1] / v[2]).is_finite() {
+                        keys.push(k);
+                        ground.push(g);
+                        norm.push([v[0] / v[2], v[1] / v[2]]);
+                    }
+                }
+            }
+            if ground.len() == current.len() {
+                continue;
+            }
+            let judge = |fit: PlaneFit| -> Result<Fit, String> {
+                let mine = fit.inliers[..current.len()].iter().filter(|&&b| b).count();
+                if mine < dc.pool_min_current {
+                    return Err(format!(
+                        "{mine} of the pose's inliers from this frame (< {})",
+                        dc.pool_min_current
+                    ));
+                }
+                let mut distinct: Vec<usize> = keys
+                    .iter()
+                    .zip(&fit.inliers)
+                    .filter(|(_, &b)| b)
+                    .map(|(&k, _)| k)
+                    .collect();
+                distinct.sort_unstable();
+                distinct.dedup();
+                if distinct.len() < dc.min_inliers {
+                    return Err(format!(
+                        "{} distinct reference keypoints over {frames} frames (< {})",
+                        distinct.len(),
+                        dc.min_inliers
+                    ));
+                }
+                if (fit.count as f64) < dc.min_inlier_ratio * ground.len() as f64 {
+                    return Err(format!(
+                        "{} of {} pooled matches are inliers",
+                        fit.count,
+                        ground.len()
+                    ));
+                }
+                let mut out = self.fit_from_pose(geo, fit.pose, distinct.len(), w, h, sample)?;
+                out.strength = mine;
+                Ok(out)
+            };
+            // The pose best explaining all the pooled matches; failing that,
+            // this frame's own pose, polished on them (past frames may
+            // outnumber this one and pull RANSAC onto their own outliers).
+            let n_cur = current.len();
+            let outcome = fit_plane_pose(&ground, &norm, &params)
+                .map_err(|e| e.to_string())
+                .and_then(&judge)
+                .or_else(|e| {
+                    fit_plane_pose(&ground[..n_cur], &norm[..n_cur], &params)
+                        .and_then(|f| polish(f.pose, &ground, &norm, params.threshold))
+                        .map_err(|_| e)
+                        .and_then(&judge)
+                });
+            match outcome {
+                Ok(fit) => {
+                    return Some(Ok(Detection {
+                        corners: fit.corners,
+                        bbox: fit.bbox,
+                        lib_index: *li,
+                        reference: Some(self.lib.references[*li].index),
+                        inliers: fit.inliers,
+                        strength: fit.strength,
+                        matches: ground.len(),
+                        chain: 0,
+                        h: fit.h,
+                        w_sign: fit.w_sign,
+                        pose: fit.pose,
+                        frame_features: None,
+                        lights: false,
+                        confirm_only: false,
+                        pooled_frames: frames,
+                    }))
+                }
+                Err(e) => why.push(format!("reference {}: {e}", self.lib.references[*li].index)),
+            }
+        }
+        (!why.is_empty()).then(|| Err(why.join(", ")))
     }
 
     /// The keyframe matched against a frame's features, unless its chain is at
@@ -1832,6 +2061,7 @@ impl Monitor {
             frame_features: None,
             lights: false,
             confirm_only: matches!(target, Target::Keyframe(kf) if kf.from_lights),
+            pooled_frames: 1,
         })
     }
 
@@ -2233,9 +2463,15 @@ fn camera_rotation(camera: &Camera, a: &Att, b: &Att) -> M3 {
     let k = nalgebra::Matrix3::new(
         camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0,
     );
-    let c = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0);
     let k_inv = k.try_inverse().unwrap_or_else(nalgebra::Matrix3::identity);
-    to_m3(&(k * c * b.transpose() * a * c.transpose() * k_inv))
+    to_m3(&(k * ray_rotation(a, b) * k_inv))
+}
+
+/// The same rotation acting on the camera's rays (normalised image points,
+/// homogeneous): C Rb^T Ra C^T.
+fn ray_rotation(a: &Att, b: &Att) -> nalgebra::Matrix3<f64> {
+    let c = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0);
+    c * b.transpose() * a * c.transpose()
 }
 
 /// Where across the image (pixel column) a point lies whose direction from the
