@@ -287,7 +287,8 @@ fn at_night_the_edge_lights_keep_the_runway_past_the_threshold() {
 /// each frame gives 6 or 7 ratio-test matches, fewer than a detection needs;
 /// pooled over the last frames that found nothing (`detect.pool_frames`) they
 /// place the runway. Bin A (1300-1000 m): found on 12 fewer frames without
-/// pooling (73 %), on all with it when this test was written.
+/// pooling (73 %), on all with it when this test was written; without
+/// telemetry, unrotated, on 41 of 44.
 #[test]
 fn far_out_in_rain_pooled_matches_find_the_runway() {
     let dir = out_dir("rain-107");
@@ -348,6 +349,15 @@ fn far_out_in_rain_pooled_matches_find_the_runway() {
     assert!(
         found_off + 5 <= found,
         "without pooling found on {found_off} of {n} frames, with it on {found}"
+    );
+    // Without telemetry the frames pool unrotated (41 of 44 when written;
+    // 32 without pooling).
+    std::fs::remove_file(sc.join("telemetry.csv")).unwrap();
+    run_logged(&sc, &dir);
+    let (_, found_blind, _) = bin_a(&records(dir.join("results.csv")));
+    assert!(
+        found_off + 5 <= found_blind,
+        "without telemetry found on {found_blind} of {n} frames (without pooling {found_off})"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -201,14 +201,16 @@ const GUIDED_DISTANCE_SLACK: f32 = 1.25;
 /// for pooling with the next ones (`detect.pool_frames`): one far or hazy
 /// frame gives 5 to 7 correct matches, fewer than a detection needs, but the
 /// same runway seen a moment later gives others. A past frame's points reach
-/// the present through the camera's rotation between the two attitudes; the
-/// translation is neglected. Measured on the runway corners 1 km out at 5 fps:
+/// the present through the camera's rotation between the two attitudes
+/// (unmoved when neither frame has one: no telemetry); the translation is
+/// neglected. Measured on the runway corners 1 km out at 5 fps:
 /// 0.7-2.2 px off two or three frames back on a straight approach, within RANSAC's
 /// threshold, but 1-4 px one frame back and 4-12 px two or three back in the
 /// turn onto final, where the older frames' matches then drop out as outliers.
 struct PoolFrame {
     time_s: f64,
-    attitude: Att,
+    /// From telemetry, if any.
+    attitude: Option<Att>,
     /// Per library reference (its index): the matches.
     matches: Vec<(usize, Vec<PoolMatch>)>,
 }
@@ -223,6 +225,9 @@ struct UnmatchedFrame {
     frame: FramePoints,
     factor: f64,
     size: (u32, u32),
+    /// Its matches for pooling, when this was a full-frame acquisition search
+    /// (see [`PoolFrame`]).
+    pool: Option<PoolFrame>,
 }
 
 /// The frame's keypoints: full-resolution pixels, and normalised image
@@ -1396,18 +1401,74 @@ impl Monitor {
         sample: Option<&TelemetrySample>,
         native: bool,
     ) -> Result<Detection, String> {
-        let (why, unmatched) = match self.detect_sift(img, roi, sample, native) {
-            Ok(d) => return Ok(d),
-            Err(miss) if self.cfg.detect.lights => miss,
-            Err((why, _)) => return Err(why),
+        let (why, mut unmatched) = match self.detect_sift(img, roi, sample, native) {
+            Ok(d) => {
+                self.pool.clear();
+                return Ok(d);
+            }
+            Err(miss) => miss,
         };
+        let pool = unmatched
+            .as_mut()
+            .and_then(|u| Some((u.pool.take()?, u.factor, u.size)));
+        let result = if self.cfg.detect.lights {
+            self.detect_after_sift(img, roi, sample, why, &mut unmatched)
+        } else {
+            Err(why)
+        };
+        // Last: this frame's matches pooled with those of the last searches
+        // that found nothing (see [`PoolFrame`]); the lights place the runway
+        // better when they see it.
+        let result = match (result, pool) {
+            (Err(why), Some((now, factor, (w, h)))) => {
+                let pooled = match self.detect_pooled(&now, factor, w, h, sample) {
+                    Some(Ok(mut d)) => {
+                        if self.cfg.detect.keyframe_max_chain > 0 {
+                            d.frame_features =
+                                unmatched.map(|u| (u.frame.pixels, u.frame.descriptors));
+                        }
+                        Ok(d)
+                    }
+                    Some(Err(e)) => Err(format!("{why}; pooled: {e}")),
+                    None => Err(why),
+                };
+                if pooled.is_err() {
+                    let (t, keep) = (self.now_s, self.cfg.detect.pool_frames);
+                    // A second search of the same frame replaces the first.
+                    self.pool.retain(|p| p.time_s < t);
+                    self.pool.push(now);
+                    let extra = self.pool.len().saturating_sub(keep);
+                    self.pool.drain(..extra);
+                }
+                pooled
+            }
+            (result, _) => result,
+        };
+        if result.is_ok() {
+            self.pool.clear();
+        }
+        result
+    }
+
+    /// The lights detector when SIFT found no runway, then a keyframe the
+    /// lights seeded (see `detect`).
+    fn detect_after_sift(
+        &mut self,
+        img: &RgbImage,
+        roi: Option<BBox>,
+        sample: Option<&TelemetrySample>,
+        why: String,
+        unmatched: &mut Option<Box<UnmatchedFrame>>,
+    ) -> Result<Detection, String> {
         let why = match self.detect_lights(img, roi, sample) {
             Ok(mut d) => {
                 // The frame's own SIFT features become the keyframe: in a light
                 // the references do not match, the next frames still match
                 // this one.
                 if self.cfg.detect.keyframe_max_chain > 0 {
-                    d.frame_features = unmatched.map(|u| (u.frame.pixels, u.frame.descriptors));
+                    d.frame_features = unmatched
+                        .take()
+                        .map(|u| (u.frame.pixels, u.frame.descriptors));
                 }
                 return Ok(d);
             }
@@ -1416,13 +1477,15 @@ impl Monitor {
         // A keyframe the lights seeded is matched only when the lights fail
         // (they place the runway more exactly than a chain from them).
         let from_lights = self.keyframe.as_ref().is_some_and(|kf| kf.from_lights);
-        let Some(u) = unmatched.filter(|_| from_lights) else {
+        let Some(u) = unmatched.as_ref().filter(|_| from_lights) else {
             return Err(why);
         };
         let (w, h) = u.size;
         match self.match_keyframe(&u.frame, u.factor, w, h, sample) {
             Some(Ok(mut d)) => {
-                d.frame_features = Some((u.frame.pixels, u.frame.descriptors));
+                if let Some(u) = unmatched.take() {
+                    d.frame_features = Some((u.frame.pixels, u.frame.descriptors));
+                }
                 Ok(d)
             }
             Some(Err(e)) => Err(format!("{why}; keyframe: {e}")),
@@ -1607,30 +1670,6 @@ impl Monitor {
                 None => {}
             }
         }
-        // A full-frame search for a runway not yet found: its matches pool with
-        // the last ones that found nothing (see [`PoolFrame`]).
-        if roi.is_none() && self.acquiring && self.cfg.detect.pool_frames > 0 {
-            let now = self.pool_frame(&scored, &frame, sample);
-            if found.is_none() {
-                if let Some(now) = &now {
-                    match self.detect_pooled(now, f, w, h, sample) {
-                        Some(Ok(d)) => found = Some(d),
-                        Some(Err(e)) => why = format!("{why}; pooled: {e}"),
-                        None => {}
-                    }
-                }
-            }
-            if found.is_some() {
-                self.pool.clear();
-            } else if let Some(now) = now {
-                let (t, keep) = (self.now_s, self.cfg.detect.pool_frames);
-                // A second search of the same frame (after its region failed) replaces the first.
-                self.pool.retain(|p| p.time_s < t);
-                self.pool.push(now);
-                let extra = self.pool.len().saturating_sub(keep);
-                self.pool.drain(..extra);
-            }
-        }
         match found {
             Some(mut d) => {
                 if self.cfg.detect.keyframe_max_chain > 0 {
@@ -1638,19 +1677,27 @@ impl Monitor {
                 }
                 Ok(d)
             }
-            None => Err((
-                why,
-                Some(Box::new(UnmatchedFrame {
-                    frame,
-                    factor: f,
-                    size: (w, h),
-                })),
-            )),
+            None => {
+                // A full-frame search for a runway not yet found keeps its
+                // matches for pooling (see [`PoolFrame`]).
+                let pool = (roi.is_none() && self.acquiring && self.cfg.detect.pool_frames > 0)
+                    .then(|| self.pool_frame(&scored, &frame, sample))
+                    .flatten();
+                Err((
+                    why,
+                    Some(Box::new(UnmatchedFrame {
+                        frame,
+                        factor: f,
+                        size: (w, h),
+                        pool,
+                    })),
+                ))
+            }
         }
     }
 
     /// This frame's ratio-test matches with the plane points of their reference
-    /// keypoints, for pooling (None without the plane model or an attitude).
+    /// keypoints, for pooling (None without the plane model).
     fn pool_frame(
         &self,
         scored: &[(usize, Vec<Match>)],
@@ -1658,7 +1705,7 @@ impl Monitor {
         sample: Option<&TelemetrySample>,
     ) -> Option<PoolFrame> {
         let geo = self.plane.as_ref()?;
-        let attitude = sample.and_then(attitude)?;
+        let attitude = sample.and_then(attitude);
         let matches = scored
             .iter()
             .filter_map(|(li, ms)| {
@@ -1699,7 +1746,13 @@ impl Monitor {
             .pool
             .iter()
             .filter(|p| p.time_s < now.time_s && now.time_s - p.time_s <= dc.pool_max_age_s)
-            .map(|p| (p, ray_rotation(&p.attitude, &now.attitude)))
+            .filter_map(|p| match (&p.attitude, &now.attitude) {
+                (Some(a), Some(b)) => Some((p, ray_rotation(a, b))),
+                // Without telemetry the camera is taken not to have turned.
+                (None, None) => Some((p, nalgebra::Matrix3::identity())),
+                // An attitude on one side only: no common frame.
+                _ => None,
+            })
             .collect();
         if past.is_empty() {
             return None;
