@@ -237,6 +237,31 @@ fn iou(a: [f64; 4], b: [f64; 4]) -> f64 {
     }
 }
 
+/// Over the truth frames with the runway in view and a distance in `range`
+/// (metres): how many, how many `results` report a runway on, and on how many
+/// its box has IoU >= 0.5 with the truth's.
+fn bin_counts(
+    truth: &[csv::StringRecord],
+    results: &[csv::StringRecord],
+    range: std::ops::Range<f64>,
+) -> (usize, usize, usize) {
+    let num = |r: &csv::StringRecord, i: usize| r[i].parse::<f64>().unwrap();
+    let (mut n, mut found, mut located) = (0, 0, 0);
+    for (t, r) in truth.iter().zip(results) {
+        if !range.contains(&num(t, 1)) || &t[2] != "1" {
+            continue;
+        }
+        n += 1;
+        if &r[1] == "1" {
+            found += 1;
+            let tb = [num(t, 4), num(t, 5), num(t, 6), num(t, 7)];
+            let rb = [num(r, 2), num(r, 3), num(r, 4), num(r, 5)];
+            located += usize::from(iou(tb, rb) >= 0.5);
+        }
+    }
+    (n, found, located)
+}
+
 /// World 201 of `bench/worlds.sh`: a crosswind approach at night. The plane
 /// track loses the runway at the frame's side 265 m out; past the threshold
 /// the lights detector has no bar to find. The edge lights keep the coast on
@@ -257,21 +282,8 @@ fn at_night_the_edge_lights_keep_the_runway_past_the_threshold() {
         .filter(|r| r[5].contains("onto the edge lights"))
         .count();
     assert!(moved > 0, "no coasted frame followed the edge lights");
-    let num = |r: &csv::StringRecord, i: usize| r[i].parse::<f64>().unwrap();
     // Bin D (the last 200 m): the runway reported and placed (IoU >= 0.5).
-    let (mut n, mut found, mut located) = (0, 0, 0);
-    for (t, r) in truth.iter().zip(&results) {
-        if num(t, 1) >= 200.0 || &t[2] != "1" {
-            continue;
-        }
-        n += 1;
-        if &r[1] == "1" {
-            found += 1;
-            let tb = [num(t, 4), num(t, 5), num(t, 6), num(t, 7)];
-            let rb = [num(r, 2), num(r, 3), num(r, 4), num(r, 5)];
-            located += usize::from(iou(tb, rb) >= 0.5);
-        }
-    }
+    let (n, found, located) = bin_counts(&truth, &results, f64::NEG_INFINITY..200.0);
     assert!(n >= 20, "only {n} frames in bin D");
     assert!(
         found * 10 >= n * 9,
@@ -295,25 +307,7 @@ fn far_out_in_rain_pooled_matches_find_the_runway() {
     let sc = dir.join("sc");
     sim_world(&sc, 107, "nominal", "rain");
     let truth = records(sc.join("truth.csv"));
-    let num = |r: &csv::StringRecord, i: usize| r[i].parse::<f64>().unwrap();
-    // (frames in bin A, found, placed with IoU >= 0.5) for one run.
-    let bin_a = |results: &[csv::StringRecord]| {
-        let (mut n, mut found, mut located) = (0, 0, 0);
-        for (t, r) in truth.iter().zip(results) {
-            let d = num(t, 1);
-            if !(1000.0..1300.0).contains(&d) || &t[2] != "1" {
-                continue;
-            }
-            n += 1;
-            if &r[1] == "1" {
-                found += 1;
-                let tb = [num(t, 4), num(t, 5), num(t, 6), num(t, 7)];
-                let rb = [num(r, 2), num(r, 3), num(r, 4), num(r, 5)];
-                located += usize::from(iou(tb, rb) >= 0.5);
-            }
-        }
-        (n, found, located)
-    };
+    let bin_a = |results: &[csv::StringRecord]| bin_counts(&truth, results, 1000.0..1300.0);
     run_logged(&sc, &dir);
     let log = records(dir.join("notes.csv"));
     let pooled = log

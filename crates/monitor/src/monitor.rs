@@ -9,7 +9,9 @@ use glidepath_io::{Camera, Decision, Runway, Source};
 use glidepath_track::{Rect, Tracker, TrackerKind};
 use image::RgbImage;
 
-use crate::config::{Config, DecisionMode, GapAction, StaleAction, TelemetryMode, TrackerChoice};
+use crate::config::{
+    Config, DecisionMode, DetectConfig, GapAction, StaleAction, TelemetryMode, TrackerChoice,
+};
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
@@ -1757,12 +1759,7 @@ impl Monitor {
         if past.is_empty() {
             return None;
         }
-        let params = PlaneRansac {
-            threshold: dc.ransac_threshold_px * factor / geo.lens.fx.max(geo.lens.fy),
-            max_iters: dc.ransac_iters,
-            confidence: 0.995,
-            seed: 0x706f_6f6c,
-        };
+        let params = plane_ransac(dc, &geo.lens, factor, 0x706f_6f6c);
         let mut why: Vec<String> = Vec::new();
         for (li, current) in now.matches.iter().take(3) {
             if current.len() < dc.pool_min_current {
@@ -2135,12 +2132,7 @@ impl Monitor {
     ) -> Result<Fit, String> {
         let dc = &self.cfg.detect;
         let lens = &geo.lens;
-        let params = PlaneRansac {
-            threshold: dc.ransac_threshold_px * factor / lens.fx.max(lens.fy),
-            max_iters: dc.ransac_iters,
-            confidence: 0.995,
-            seed: 0x6c69_6465,
-        };
+        let params = plane_ransac(dc, lens, factor, 0x6c69_6465);
         let total = seed.total;
         let mut fit = fit_plane_pose(seed.ground, seed.norm, &params).map_err(|e| e.to_string())?;
         let strength = fit.count;
@@ -2535,6 +2527,17 @@ fn threshold_u(camera: &Camera, ned: [f64; 3], s: &TelemetrySample) -> Option<f6
     let b = attitude(s)?.transpose() * nalgebra::Vector3::from(ned);
     let u = camera.cx + camera.fx * b[1] / b[0];
     (b[0] > 0.0 && u.is_finite()).then_some(u)
+}
+
+/// The plane pose's RANSAC options for a frame SIFT saw downscaled by
+/// `factor`: `detect.ransac_threshold_px` in normalised image units.
+fn plane_ransac(dc: &DetectConfig, lens: &Lens, factor: f64, seed: u64) -> PlaneRansac {
+    PlaneRansac {
+        threshold: dc.ransac_threshold_px * factor / lens.fx.max(lens.fy),
+        max_iters: dc.ransac_iters,
+        confidence: 0.995,
+        seed,
+    }
 }
 
 /// The inverse of a 3×3 matrix, if it is invertible.
