@@ -85,6 +85,10 @@ pub struct RunSummary {
     pub detect_runs: u64,
     /// Accepted detections.
     pub detections: u64,
+    /// Of those, detections matched against the keyframe.
+    pub keyframe_detections: u64,
+    /// Of those, detections from matches pooled over frames.
+    pub pooled_detections: u64,
     /// Frames reporting a runway.
     pub frames_with_runway: u64,
     /// Frames that failed to decode.
@@ -115,6 +119,8 @@ impl RunSummary {
             "active_frames": self.active_frames,
             "detect_runs": self.detect_runs,
             "detections": self.detections,
+            "keyframe_detections": self.keyframe_detections,
+            "pooled_detections": self.pooled_detections,
             "frames_with_runway": self.frames_with_runway,
             "decode_failures": self.decode_failures,
             "final_decision": self.final_decision,
@@ -158,8 +164,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// Prints the end-of-run summary.
 pub fn print_summary(s: &RunSummary) {
     println!(
-        "frames {} (active {}), detection ran on {}, accepted {}, runway reported on {}, decode failures {}",
-        s.frames, s.active_frames, s.detect_runs, s.detections, s.frames_with_runway, s.decode_failures
+        "frames {} (active {}), detection ran on {}, accepted {} ({} from a keyframe, {} from pooled matches), runway reported on {}, decode failures {}",
+        s.frames,
+        s.active_frames,
+        s.detect_runs,
+        s.detections,
+        s.keyframe_detections,
+        s.pooled_detections,
+        s.frames_with_runway,
+        s.decode_failures
     );
     println!(
         "final decision {}; ms/frame mean {:.2}, p95 {:.2}; monitor {:.1} fps, overall {:.1} fps; references {:.0} ms",
@@ -444,6 +457,8 @@ pub fn execute_with(
         active_frames: stats.active_frames,
         detect_runs: stats.detect_runs,
         detections: stats.detections,
+        keyframe_detections: stats.keyframe_detections,
+        pooled_detections: stats.pooled_detections,
         frames_with_runway,
         decode_failures: stats.decode_failures,
         final_decision: decision_name(last_decision).to_string(),

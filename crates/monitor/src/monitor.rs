@@ -51,6 +51,8 @@ pub struct MonitorStats {
     pub disagreements: u64,
     /// Detections accepted by matching the keyframe (no library reference passed).
     pub keyframe_detections: u64,
+    /// Detections accepted from matches pooled over frames (`detect.pool_frames`).
+    pub pooled_detections: u64,
     /// Frames on which the tracker reported a loss.
     pub tracker_losses: u64,
     /// Frames that failed to decode.
@@ -1112,6 +1114,9 @@ impl Monitor {
                     self.stats.detections += 1;
                     if d.chain > 0 {
                         self.stats.keyframe_detections += 1;
+                    }
+                    if d.pooled_frames > 1 {
+                        self.stats.pooled_detections += 1;
                     }
                     // A confirmation places nothing, its pose included.
                     self.frame_pose = d.pose.filter(|_| !d.confirm_only);
