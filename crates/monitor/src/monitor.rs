@@ -1795,7 +1795,12 @@ impl Monitor {
                 continue;
             }
             let judge = |fit: PlaneFit| -> Result<Fit, String> {
-                let mine = fit.inliers[..current.len()].iter().filter(|&&b| b).count();
+                let mine = fit
+                    .inliers
+                    .iter()
+                    .take(current.len())
+                    .filter(|&&b| b)
+                    .count();
                 if mine < dc.pool_min_current {
                     return Err(format!(
                         "{mine} of the pose's inliers from this frame (< {})",
