@@ -2,7 +2,7 @@
 """How much matching evidence a scenario's frames hold for its runway, measured
 with OpenCV (the peer's SIFT and ratio test) against the truth.
 
-    python3 bench/match_evidence.py SCENARIO FRAME [FRAME ...] [--back 3]
+    python3 bench/match_evidence.py SCENARIO FRAME [FRAME ...] [--back 3] [--draw OUT.png]
 
 For every frame and reference, on the CLAHE-normalised grey images (the same
 normalisation glidepath applies to both):
@@ -18,6 +18,10 @@ normalisation glidepath applies to both):
 - `ncc`: masked normalised cross-correlation of the warped reference over the
   frame. It shows the peak at the truth's position, the best score elsewhere
   (more than 8 px away), and the peak with the warp scaled by 0.9 and by 1.1.
+
+`--draw` writes one tile per frame: the CLAHE-normalised frame with the truth
+polygon (blue) and the frame points of the best reference's correct matches
+(green), labelled with their count.
 
 This is the measurement behind docs/monitor.md, "Session 8: pooled matches".
 Needs numpy and opencv-contrib-python-headless.
@@ -54,6 +58,7 @@ def main():
     ap.add_argument("scenario")
     ap.add_argument("frames", type=int, nargs="+")
     ap.add_argument("--back", type=int, default=3, help="earlier frames pooled (default 3)")
+    ap.add_argument("--draw", help="write the frames' runway regions with the correct matches here")
     a = ap.parse_args()
     sc = a.scenario
     truth = {int(r["frame"]): r for r in csv.DictReader(open(os.path.join(sc, "truth.csv")))}
@@ -79,8 +84,9 @@ def main():
     def truth_h(f, ri):
         return cv2.getPerspectiveTransform(np.float32(refs[ri]["corners"]), quad(truth[f]))
 
-    def correct(f, ri, kr=None, dr=None, h=None):
-        """Reference keypoint indices matched within CORRECT_PX of the truth."""
+    def correct(f, ri, kr=None, dr=None, h=None, points=None):
+        """Reference keypoint indices matched within CORRECT_PX of the truth
+        (their frame points appended to `points`, if given)."""
         if kr is None:
             kr, dr = ref_feats[ri]
             h = truth_h(f, ri)
@@ -93,20 +99,27 @@ def main():
                 m = pair[0]
                 if np.linalg.norm(apply(h, kr[m.queryIdx].pt) - np.array(kf[m.trainIdx].pt)) < CORRECT_PX:
                     out.add(m.queryIdx)
+                    if points is not None:
+                        points.append(kf[m.trainIdx].pt)
         return out
 
     def visible(f):
         return f in truth and truth[f]["visible"] == "1"
 
+    tiles = []
     for f in a.frames:
         if not visible(f):
             print(f"frame {f}: no runway in view")
             continue
         g, _ = frame(f)
         dst = quad(truth[f])
+        best = (-1, 0, [])
         print(f"frame {f} ({float(truth[f]['distance_m']):.0f} m)")
         for ri in range(len(refs)):
-            now = correct(f, ri)
+            pts = []
+            now = correct(f, ri, points=pts)
+            if len(now) > best[1]:
+                best = (ri, len(now), pts)
             pooled = set(now)
             for b in range(f - a.back, f):
                 if visible(b):
@@ -125,6 +138,26 @@ def main():
                 f"  reference {ri}: correct {len(now):2d}  pooled {len(pooled):2d}  synth {n_synth:2d}  "
                 f"ncc at truth {ncc[0][0]:.3f}, elsewhere {ncc[0][1]:.3f}, scaled 0.9 / 1.1 {ncc[1][2]:.3f} / {ncc[2][2]:.3f}"
             )
+        if a.draw:
+            tiles.append(tile(clahe(g), dst, best, f, float(truth[f]["distance_m"])))
+    if a.draw and tiles:
+        cv2.imwrite(a.draw, np.hstack(tiles))
+        print(f"wrote {a.draw}")
+
+
+def tile(g, dst, best, f, dist):
+    """The whole frame, polygon and correct matches drawn, scaled to 480 px wide."""
+    im = cv2.cvtColor(g, cv2.COLOR_GRAY2BGR)
+    cv2.polylines(im, [np.int32(np.round(dst))], True, (255, 128, 0), 2)
+    for p in best[2]:
+        cv2.circle(im, (int(round(p[0])), int(round(p[1]))), 5, (0, 200, 0), 2)
+    k = 480.0 / im.shape[1]
+    im = cv2.resize(im, None, fx=k, fy=k, interpolation=cv2.INTER_AREA)
+    label = f"frame {f}, {dist:.0f} m: {best[1]} correct"
+    cv2.rectangle(im, (0, 0), (im.shape[1], 22), (0, 0, 0), -1)
+    cv2.putText(im, label, (4, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    cv2.line(im, (im.shape[1] - 1, 0), (im.shape[1] - 1, im.shape[0]), (255, 255, 255), 2)
+    return im
 
 
 def ncc_peak(img, ref, corners, dst, scale):
