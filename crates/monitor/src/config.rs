@@ -516,14 +516,15 @@ pub struct DetectConfig {
     /// Guided matching's ratio test, against the second nearest descriptor
     /// within the radius.
     pub guided_ratio: f32,
-    /// With the plane model and telemetry attitude: when a full-frame search
-    /// finds no runway, pool its ratio-test matches with those of up to this
-    /// many earlier full-frame searches that found none (within
+    /// With the plane model: when a full-frame search for a runway not yet
+    /// found finds none (SIFT, then the lights), pool its ratio-test matches
+    /// with those of up to this many earlier such searches (within
     /// `pool_max_age_s`), each moved into this frame by the camera's rotation
-    /// between the two attitudes, and fit the pose to all of them. The pose
-    /// needs `min_inliers` distinct reference keypoints among its inliers, at
-    /// least `pool_min_current` of its inliers from this frame, and passes
-    /// every check a single frame's pose does (0 disables).
+    /// between the two telemetry attitudes (unmoved when neither frame has
+    /// telemetry), and fit the pose to all of them. The pose needs
+    /// `min_inliers` distinct reference keypoints among its inliers, at least
+    /// `pool_min_current` of its inliers from this frame, and passes every
+    /// check a single frame's pose does (0 disables).
     pub pool_frames: usize,
     /// Oldest frame pooled, seconds before this one.
     pub pool_max_age_s: f64,
