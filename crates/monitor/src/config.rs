@@ -835,12 +835,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("track.planar_refine_on_scale"), "{err}");
-        for (line, key) in [
-            ("pool_frames = 9", "detect.pool_frames"),
-            ("pool_max_age_s = 0.0", "detect.pool_max_age_s"),
-            ("pool_min_current = 3", "detect.pool_min_current"),
-        ] {
-            let err = Config::from_toml_str(&format!("[detect]\n{line}\n"))
+        assert_rejected(
+            "detect",
+            &[
+                ("pool_frames = 9", "detect.pool_frames"),
+                ("pool_max_age_s = 0.0", "detect.pool_max_age_s"),
+                ("pool_min_current = 3", "detect.pool_min_current"),
+            ],
+        );
+    }
+
+    /// Every `(line, key)`: `line` in `[table]` is an error that names `key`.
+    fn assert_rejected(table: &str, cases: &[(&str, &str)]) {
+        for (line, key) in cases {
+            let err = Config::from_toml_str(&format!("[{table}]\n{line}\n"))
                 .unwrap_err()
                 .to_string();
             assert!(err.contains(key), "{line}: {err}");
@@ -864,20 +872,18 @@ mod tests {
             none.sift.frame_params(1, false).normalize,
             glidepath_features::Normalize::None
         );
-        for (bad, key) in [
-            (
-                "normalize = \"histeq\"",
-                "expected one of `none`, `stretch`, `clahe`",
-            ),
-            ("clahe_clip_limit = 0.5", "sift.clahe_clip_limit"),
-            ("clahe_tile_px = 2", "sift.clahe_tile_px"),
-            ("pre_blur_sigma = -1.0", "sift.pre_blur_sigma"),
-        ] {
-            let err = Config::from_toml_str(&format!("[sift]\n{bad}\n"))
-                .unwrap_err()
-                .to_string();
-            assert!(err.contains(key), "{bad}: {err}");
-        }
+        assert_rejected(
+            "sift",
+            &[
+                (
+                    "normalize = \"histeq\"",
+                    "expected one of `none`, `stretch`, `clahe`",
+                ),
+                ("clahe_clip_limit = 0.5", "sift.clahe_clip_limit"),
+                ("clahe_tile_px = 2", "sift.clahe_tile_px"),
+                ("pre_blur_sigma = -1.0", "sift.pre_blur_sigma"),
+            ],
+        );
     }
 
     #[test]
