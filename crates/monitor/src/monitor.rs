@@ -393,11 +393,6 @@ pub struct Monitor {
     keyframe: Option<Keyframe>,
     /// Recent full-frame searches that found no runway, oldest first (see [`PoolFrame`]).
     pool: Vec<PoolFrame>,
-    /// The time of the frame being processed, seconds.
-    now_s: f64,
-    /// No track, plane track or coast placed the runway on this frame: the
-    /// detection is an acquisition (the only one that pools, see [`PoolFrame`]).
-    acquiring: bool,
     /// The runway's growth rate from the last two detections: d ln(size) / dt, 1/s.
     growth: Option<f64>,
     seen_telemetry: bool,
@@ -510,8 +505,6 @@ impl Monitor {
             last_ref: None,
             keyframe: None,
             pool: Vec::new(),
-            now_s: 0.0,
-            acquiring: true,
             growth: None,
             seen_telemetry: false,
             was_active: false,
@@ -786,7 +779,6 @@ impl Monitor {
     ) {
         let (w, h) = (img.width() as f64, img.height() as f64);
         self.frame_pose = None;
-        self.now_s = time_s;
         // Drop a box track that no detection has confirmed for too long. (A
         // plane track checks itself on every frame against the frame its
         // detection established and ends when its corners stop agreeing.)
@@ -1025,7 +1017,9 @@ impl Monitor {
 
         if need_detect {
             self.stats.detect_runs += 1;
-            self.acquiring = tracked.is_none();
+            // No track, plane track or coast placed the runway: an
+            // acquisition, the only search that pools (see [`PoolFrame`]).
+            let acquire_t = tracked.is_none().then_some(time_s);
             // Region of interest around the predicted runway while the track is good.
             let roi = match (tracked, self.cfg.detect.roi_margin > 0.0) {
                 (Some((b, _)), true) => Some(grow(b, self.roi_margin(), w, h)),
@@ -1041,7 +1035,7 @@ impl Monitor {
                     let cut = (b[0] <= 1.0) != (b[2] >= w - 1.0);
                     (b[2] - b[0]).max(b[3] - b[1]) >= limit && !cut
                 });
-            let mut result = self.detect(img, roi, sample, native);
+            let mut result = self.detect(img, roi, sample, native, acquire_t);
             // (A region that was the whole frame already gave its answer,
             // unless it skipped the doubled octave.)
             // A confirmation alone (see `Detection::confirm_only`) still lets
@@ -1049,7 +1043,7 @@ impl Monitor {
             let placed = result.as_ref().is_ok_and(|d| !d.confirm_only);
             if !placed && (native || roi.is_some_and(|r| r != [0.0, 0.0, w, h])) {
                 // The track may have drifted off the runway: search the whole frame.
-                match self.detect(img, None, sample, false) {
+                match self.detect(img, None, sample, false, acquire_t) {
                     Ok(d) if !d.confirm_only || result.is_err() => result = Ok(d),
                     Err(e) if result.is_err() => result = Err(e),
                     _ => {}
@@ -1401,14 +1395,17 @@ impl Monitor {
 
     /// SIFT on the frame (or the region), match every candidate reference, the
     /// reference with the most good matches wins, RANSAC homography, sanity checks.
+    /// `acquire_t`: the frame's time when no track placed the runway on it, so
+    /// that a full-frame search may pool its matches (see [`PoolFrame`]).
     fn detect(
         &mut self,
         img: &RgbImage,
         roi: Option<BBox>,
         sample: Option<&TelemetrySample>,
         native: bool,
+        acquire_t: Option<f64>,
     ) -> Result<Detection, String> {
-        let (why, mut unmatched) = match self.detect_sift(img, roi, sample, native) {
+        let (why, mut unmatched) = match self.detect_sift(img, roi, sample, native, acquire_t) {
             Ok(d) => {
                 self.pool.clear();
                 return Ok(d);
@@ -1440,7 +1437,7 @@ impl Monitor {
                     None => Err(why),
                 };
                 if pooled.is_err() {
-                    let (t, keep) = (self.now_s, self.cfg.detect.pool_frames);
+                    let (t, keep) = (now.time_s, self.cfg.detect.pool_frames);
                     // A second search of the same frame replaces the first.
                     self.pool.retain(|p| p.time_s < t);
                     self.pool.push(now);
@@ -1550,6 +1547,7 @@ impl Monitor {
         roi: Option<BBox>,
         sample: Option<&TelemetrySample>,
         native: bool,
+        acquire_t: Option<f64>,
     ) -> Result<Detection, (String, Option<Box<UnmatchedFrame>>)> {
         let dc = &self.cfg.detect;
         let (w, h) = img.dimensions();
@@ -1687,9 +1685,9 @@ impl Monitor {
             None => {
                 // A full-frame search for a runway not yet found keeps its
                 // matches for pooling (see [`PoolFrame`]).
-                let pool = (roi.is_none() && self.acquiring && self.cfg.detect.pool_frames > 0)
-                    .then(|| self.pool_frame(&scored, &frame, sample))
-                    .flatten();
+                let pool = acquire_t
+                    .filter(|_| roi.is_none() && self.cfg.detect.pool_frames > 0)
+                    .and_then(|t| self.pool_frame(t, &scored, &frame, sample));
                 Err((
                     why,
                     Some(Box::new(UnmatchedFrame {
@@ -1704,9 +1702,10 @@ impl Monitor {
     }
 
     /// This frame's ratio-test matches with the plane points of their reference
-    /// keypoints, for pooling (None without the plane model).
+    /// keypoints, for pooling, stamped `time_s` (None without the plane model).
     fn pool_frame(
         &self,
+        time_s: f64,
         scored: &[(usize, Vec<Match>)],
         frame: &FramePoints,
         sample: Option<&TelemetrySample>,
@@ -1729,7 +1728,7 @@ impl Monitor {
             })
             .collect();
         Some(PoolFrame {
-            time_s: self.now_s,
+            time_s,
             attitude,
             matches,
         })
