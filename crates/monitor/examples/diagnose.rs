@@ -50,12 +50,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let tb = t.bbox.unwrap_or([-1.0; 4]);
         let v = rec.bbox.map(|b| iou(&b, &tb)).unwrap_or(-1.0);
         println!(
-            "{:3} d={:6.0} vis={} {:6} iou={:5.2} ref={:?} inl={:?}/{:?} box={:?} truth={:?} {}",
+            "{:3} d={:6.0} vis={} {:6} iou={:5.2} conf={:.2} ref={:?} inl={:?}/{:?} box={:?} truth={:?} {}",
             i,
             t.distance_m,
             t.visible as u8,
             format!("{:?}", rec.source),
             v,
+            rec.confidence,
             rec.reference,
             rec.inliers,
             rec.matches,

@@ -376,8 +376,9 @@ pub struct Monitor {
     /// through a side of the frame (see [`Coast`]).
     coast: Option<Coast>,
     /// The detection refused on the previous detection attempt for disagreeing
-    /// with the track, and the track's box then (see [`corroborates`]).
-    refused: Option<(BBox, BBox)>,
+    /// with the track, and the track's box then (see [`corroborates`]), and
+    /// whether it was matched to the library (no keyframe, no lights).
+    refused: Option<((BBox, BBox), bool)>,
     /// Last reported box and polygon (full-resolution pixels).
     last_box: Option<BBox>,
     last_corners: Option<Quad>,
@@ -1065,17 +1066,21 @@ impl Monitor {
             // A coasted box is a prediction, not a track: it overrules nothing.
             // Two detection attempts in a row that disagree with a box track but
             // agree with each other overrule it: a chance outline seldom repeats,
-            // a drifted track keeps disagreeing with the runway. (Not a plane
-            // track: it drifts far less, and two detections chained from one
-            // keyframe share that keyframe's error, so they agree by design.)
+            // a drifted track keeps disagreeing with the runway. A plane track
+            // drifts far less, and two detections chained from one keyframe
+            // share that keyframe's error, so they agree by design: against a
+            // plane track only two matched to the library count (measured: a
+            // plane track 0.3 IoU off the runway in fog refused fifteen library
+            // detections of 11-20 inliers in a row, and the approach ended ABORT).
             let refused_before = self.refused.take();
             if let (Ok(d), Some(tb), false) = (&result, prior, coasting) {
                 let agree = iou(&tb, &d.bbox);
+                let library = d.chain == 0 && !d.lights;
                 if agree < self.cfg.track.min_iou && d.strength < override_inliers {
                     let min_iou = self.cfg.track.min_iou;
                     match refused_before {
-                        Some(before)
-                            if plane_poly.is_none()
+                        Some((before, from_library))
+                            if (plane_poly.is_none() || (library && from_library))
                                 && corroborates(before, (d.bbox, tb), min_iou) =>
                         {
                             rec.note = Some(format!(
@@ -1085,7 +1090,7 @@ impl Monitor {
                         }
                         _ => {
                             self.stats.rejected += 1;
-                            self.refused = Some((d.bbox, tb));
+                            self.refused = Some(((d.bbox, tb), library));
                             result = Err(format!(
                                 "detection with {} inliers ({} before guided matching) disagrees with the track (IoU {agree:.2}); kept the track",
                                 d.inliers, d.strength
@@ -1748,12 +1753,13 @@ impl Monitor {
     ) -> Option<Result<Detection, String>> {
         let geo = self.plane.as_ref()?;
         let dc = &self.cfg.detect;
+        let mount = body_to_camera(&self.camera);
         let past: Vec<(&PoolFrame, nalgebra::Matrix3<f64>)> = self
             .pool
             .iter()
             .filter(|p| p.time_s < now.time_s && now.time_s - p.time_s <= dc.pool_max_age_s)
             .filter_map(|p| match (&p.attitude, &now.attitude) {
-                (Some(a), Some(b)) => Some((p, ray_rotation(a, b))),
+                (Some(a), Some(b)) => Some((p, ray_rotation(&mount, a, b))),
                 // Without telemetry the camera is taken not to have turned.
                 (None, None) => Some((p, nalgebra::Matrix3::identity())),
                 // An attitude on one side only: no common frame.
@@ -2510,22 +2516,42 @@ fn attitude(s: &TelemetrySample) -> Option<Att> {
 }
 
 /// The image motion a rotation of the camera from attitude `a` to `b` causes
-/// (pixels to pixels; the camera looks along the body's forward axis, the
-/// mount's small tilt and the lens distortion neglected): K C Rb^T Ra C^T K^-1,
-/// C taking body (forward, right, down) to camera (right, down, forward) axes.
+/// (pixels to pixels; the lens distortion neglected): K B Rb^T Ra B^T K^-1,
+/// B taking body to camera axes ([`body_to_camera`]).
 fn camera_rotation(camera: &Camera, a: &Att, b: &Att) -> M3 {
     let k = nalgebra::Matrix3::new(
         camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0,
     );
     let k_inv = k.try_inverse().unwrap_or_else(nalgebra::Matrix3::identity);
-    to_m3(&(k * ray_rotation(a, b) * k_inv))
+    to_m3(&(k * ray_rotation(&body_to_camera(camera), a, b) * k_inv))
 }
 
 /// The same rotation acting on the camera's rays (normalised image points,
-/// homogeneous): C Rb^T Ra C^T.
-fn ray_rotation(a: &Att, b: &Att) -> nalgebra::Matrix3<f64> {
-    let c = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0);
-    c * b.transpose() * a * c.transpose()
+/// homogeneous): B Rb^T Ra B^T, with `mount` = B from [`body_to_camera`].
+fn ray_rotation(mount: &nalgebra::Matrix3<f64>, a: &Att, b: &Att) -> nalgebra::Matrix3<f64> {
+    mount * b.transpose() * a * mount.transpose()
+}
+
+/// Body axes (forward, right, down) to camera axes (right, down, forward).
+/// The camera is fixed to the airframe, and the body's forward axis is taken
+/// to point at `static_point`, where the aircraft heads (angle of attack and
+/// sideslip neglected): a static point above the image centre means the
+/// camera is pitched down by that angle, one beside it that it is turned.
+fn body_to_camera(camera: &Camera) -> nalgebra::Matrix3<f64> {
+    let axes = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0);
+    let [u, v] = camera.static_point;
+    let ahead = nalgebra::Vector3::new(
+        (u - camera.cx) / camera.fx,
+        (v - camera.cy) / camera.fy,
+        1.0,
+    );
+    if !ahead.iter().all(|x| x.is_finite()) {
+        return axes;
+    }
+    match nalgebra::Rotation3::rotation_between(&nalgebra::Vector3::z(), &ahead) {
+        Some(r) => r.into_inner() * axes,
+        None => axes,
+    }
 }
 
 /// Where across the image (pixel column) a point lies whose direction from the
@@ -2684,7 +2710,11 @@ mod tests {
 
     #[test]
     fn the_camera_s_rotation_moves_the_image_as_the_attitude_says() {
-        let cam = test_camera();
+        // A camera looking along the body's forward axis.
+        let cam = Camera {
+            static_point: [320.0, 180.0],
+            ..test_camera()
+        };
         let att = |heading_deg: f64, pitch_deg: f64, roll_deg: f64| {
             attitude(&sample_at(heading_deg, pitch_deg, roll_deg)).unwrap()
         };
@@ -2713,6 +2743,42 @@ mod tests {
         // No rotation: no motion.
         let m = camera_rotation(&cam, &level, &level);
         assert!(close(at(&m, [100.0, 50.0]), [100.0, 50.0]));
+    }
+
+    #[test]
+    fn the_static_point_says_how_the_camera_is_mounted() {
+        // The static point 20 px above the centre: the body's forward axis is
+        // there, and the optical axis is pitched down by atan(20 / 600).
+        let b = body_to_camera(&test_camera());
+        let ahead = b * nalgebra::Vector3::x();
+        assert!((ahead[0] / ahead[2]).abs() < 1e-12);
+        assert!((ahead[1] / ahead[2] + 20.0 / 600.0).abs() < 1e-12);
+        let axis = b.transpose() * nalgebra::Vector3::z();
+        assert!(
+            (axis[2] - (20f64 / 600.0).atan().sin()).abs() < 1e-12,
+            "{axis}"
+        );
+        assert!(axis[1].abs() < 1e-12 && axis[0] > 0.99);
+        // A pitched camera sees a body yaw move the static point sideways.
+        let att = |heading_deg: f64| attitude(&sample_at(heading_deg, 0.0, 0.0)).unwrap();
+        let m = camera_rotation(&test_camera(), &att(40.0), &att(42.0));
+        let w = m[2][0] * 320.0 + m[2][1] * 160.0 + m[2][2];
+        let p = [
+            (m[0][0] * 320.0 + m[0][1] * 160.0 + m[0][2]) / w,
+            (m[1][0] * 320.0 + m[1][1] * 160.0 + m[1][2]) / w,
+        ];
+        let t2 = 600.0 * 2f64.to_radians().tan();
+        assert!(
+            (p[0] - (320.0 - t2)).abs() < 0.1 && (p[1] - 160.0).abs() < 0.1,
+            "{p:?}"
+        );
+        // The static point at the centre: the axes only permuted.
+        let level = body_to_camera(&Camera {
+            static_point: [320.0, 180.0],
+            ..test_camera()
+        });
+        let permuted = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0);
+        assert!((level - permuted).abs().max() < 1e-12);
     }
 
     #[test]
