@@ -144,6 +144,49 @@ fn sim_world(sc: &std::path::Path, seed: u64, profile: &str, weather: &str) {
     );
 }
 
+/// Replaces the references of scenario `a` with those of `b`.
+fn swap_refs(a: &std::path::Path, b: &std::path::Path) {
+    std::fs::remove_dir_all(a.join("refs")).unwrap();
+    std::fs::create_dir_all(a.join("refs")).unwrap();
+    for e in std::fs::read_dir(b.join("refs")).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, a.join("refs").join(p.file_name().unwrap())).unwrap();
+        }
+    }
+}
+
+/// The frames of scenario `sc` on which `glidepath run` (with `config`, if
+/// any) reports a runway.
+fn frames_found(
+    sc: &std::path::Path,
+    results: &std::path::Path,
+    config: Option<&PathBuf>,
+) -> Vec<String> {
+    let mut cmd = glidepath();
+    cmd.arg("run")
+        .arg(sc)
+        .arg("--out")
+        .arg(results)
+        .args(["--quiet", "--threads", "1"]);
+    if let Some(c) = config {
+        cmd.arg("--config").arg(c);
+    }
+    run_ok(&mut cmd);
+    let mut r = csv::Reader::from_path(results).unwrap();
+    let detected = r
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "detected")
+        .unwrap();
+    r.records()
+        .map(|x| x.unwrap())
+        .filter(|x| &x[detected] == "1")
+        .map(|x| x[0].to_string())
+        .collect()
+}
+
 /// An approach flown with another airfield's references: no frame may report a
 /// runway, with the default settings or with guided matching on (which, before
 /// a seed below `min_inliers` had to gain 4 inliers, accepted one here at frame
@@ -154,46 +197,41 @@ fn another_airfield_s_references_find_no_runway() {
     let (a, b) = (dir.join("a"), dir.join("b"));
     sim(&a, 11, 21);
     sim(&b, 12, 22);
-    std::fs::remove_dir_all(a.join("refs")).unwrap();
-    std::fs::create_dir_all(a.join("refs")).unwrap();
-    for e in std::fs::read_dir(b.join("refs")).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_file() {
-            std::fs::copy(&p, a.join("refs").join(p.file_name().unwrap())).unwrap();
-        }
-    }
+    swap_refs(&a, &b);
     let guided = dir.join("guided.toml");
     std::fs::write(&guided, "[detect]\nguided = true\n").unwrap();
     for config in [None, Some(&guided)] {
-        let results = dir.join("results.csv");
-        let mut cmd = glidepath();
-        cmd.arg("run")
-            .arg(&a)
-            .arg("--out")
-            .arg(&results)
-            .args(["--quiet", "--threads", "1"]);
-        if let Some(c) = config {
-            cmd.arg("--config").arg(c);
-        }
-        run_ok(&mut cmd);
-        let mut r = csv::Reader::from_path(&results).unwrap();
-        let detected = r
-            .headers()
-            .unwrap()
-            .iter()
-            .position(|h| h == "detected")
-            .unwrap();
-        let found: Vec<String> = r
-            .records()
-            .map(|x| x.unwrap())
-            .filter(|x| &x[detected] == "1")
-            .map(|x| x[0].to_string())
-            .collect();
+        let found = frames_found(&a, &dir.join("results.csv"), config);
         assert!(
             found.is_empty(),
             "config {config:?}: a runway reported on frames {found:?}"
         );
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The suite's off-track approach in rain flown with world 208's references.
+/// Pooled matches once found a runway there at frame 175 (11 inliers, all
+/// keypoints of that frame, for a reference its own search had not accepted)
+/// and tracked it to the end; a pooled pose now needs a keypoint from the past.
+#[test]
+fn another_airfield_s_references_pool_into_no_runway() {
+    let dir = out_dir("wrong-refs-pooled");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    run_ok(
+        glidepath()
+            .arg("sim")
+            .arg(&a)
+            .args(["--seed", "1009", "--scene-seed", "1"])
+            .args(["--profile", "off-track", "--weather", "rain"])
+            .args([
+                "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
+            ]),
+    );
+    sim_world(&b, 208, "nominal", "clear");
+    swap_refs(&a, &b);
+    let found = frames_found(&a, &dir.join("results.csv"), None);
+    assert!(found.is_empty(), "a runway reported on frames {found:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

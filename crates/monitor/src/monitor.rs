@@ -1812,6 +1812,7 @@ impl Monitor {
                         dc.pool_min_current
                     ));
                 }
+
                 let mut distinct: Vec<usize> = keys
                     .iter()
                     .zip(&fit.inliers)
@@ -1820,6 +1821,16 @@ impl Monitor {
                     .collect();
                 distinct.sort_unstable();
                 distinct.dedup();
+                // No keypoint from the past that this frame lacks: not a pooled
+                // detection but this frame's own pose, for a reference its
+                // search did not accept (measured: with another airfield's
+                // references one such pose, its 11 keypoints also matched in
+                // earlier frames, started a false track).
+                if distinct.len() <= mine {
+                    return Err(format!(
+                        "the past frames add no keypoint to this frame's {mine} inliers"
+                    ));
+                }
                 if distinct.len() < dc.min_inliers {
                     return Err(format!(
                         "{} distinct reference keypoints over {frames} frames (< {})",
