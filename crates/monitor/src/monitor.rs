@@ -1812,7 +1812,6 @@ impl Monitor {
                         dc.pool_min_current
                     ));
                 }
-
                 let mut distinct: Vec<usize> = keys
                     .iter()
                     .zip(&fit.inliers)
@@ -2567,12 +2566,13 @@ fn body_to_camera(camera: &Camera) -> nalgebra::Matrix3<f64> {
 
 /// Where across the image (pixel column) a point lies whose direction from the
 /// aircraft is `ned` (north, east, down, metres), given the attitude of `s`,
-/// for a camera looking along the body's x axis; `None` behind the camera.
+/// for the camera mounted as [`body_to_camera`] says; `None` behind the camera.
 fn threshold_u(camera: &Camera, ned: [f64; 3], s: &TelemetrySample) -> Option<f64> {
-    // Into the body frame (x forward, y right, z down).
+    // Into the body frame (x forward, y right, z down), then the camera's.
     let b = attitude(s)?.transpose() * nalgebra::Vector3::from(ned);
-    let u = camera.cx + camera.fx * b[1] / b[0];
-    (b[0] > 0.0 && u.is_finite()).then_some(u)
+    let c = body_to_camera(camera) * b;
+    let u = camera.cx + camera.fx * c[0] / c[2];
+    (c[2] > 0.0 && u.is_finite()).then_some(u)
 }
 
 /// The plane pose's RANSAC options for a frame SIFT saw downscaled by
@@ -2703,7 +2703,11 @@ mod tests {
 
     #[test]
     fn the_threshold_lies_across_the_image_where_bearing_and_attitude_put_it() {
-        let cam = test_camera();
+        // A camera looking along the body's forward axis.
+        let cam = Camera {
+            static_point: [320.0, 180.0],
+            ..test_camera()
+        };
         let att = |heading_deg: f64, roll_deg: f64| sample_at(heading_deg, 0.0, roll_deg);
         // 1000 m due north, 50 m below.
         let ned = [1000.0, 0.0, 50.0];
