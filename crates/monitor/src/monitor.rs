@@ -2331,7 +2331,8 @@ impl Monitor {
     /// of where the bearing to it (GNSS position against runway.json) and the
     /// attitude (heading, pitch and roll) put it across the image. Only the
     /// horizontal position is checked: the vertical one would need the camera's
-    /// mount pitch, which camera.json does not give. GNSS and heading are not
+    /// mount pitch to better than the angle of attack, which the static point
+    /// (the mount [`body_to_camera`] takes) leaves out. GNSS and heading are not
     /// trusted, so the default (0.25 of the width, about ±14° at a 56° field of
     /// view) is generous; it catches a detection on the wrong side of the
     /// frame, such as a second runway or a road. Skipped within 200 m of the
