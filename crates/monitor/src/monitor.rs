@@ -207,7 +207,8 @@ const GUIDED_DISTANCE_SLACK: f32 = 1.25;
 /// same runway seen a moment later gives others. A past frame's points reach
 /// the present through the camera's rotation between the two attitudes
 /// (unmoved when neither frame has one: no telemetry); the translation is
-/// neglected. Measured on the runway corners 1 km out at 5 fps:
+/// neglected. Measured on the runway corners 1 km out at 5 fps (session 8,
+/// before the mount was modelled):
 /// 0.7-2.2 px off two or three frames back on a straight approach, within RANSAC's
 /// threshold, but 1-4 px one frame back and 4-12 px two or three back in the
 /// turn onto final, where the older frames' matches then drop out as outliers.
@@ -2734,13 +2735,7 @@ mod tests {
         let att = |heading_deg: f64, pitch_deg: f64, roll_deg: f64| {
             attitude(&sample_at(heading_deg, pitch_deg, roll_deg)).unwrap()
         };
-        let at = |m: &M3, p: [f64; 2]| {
-            let w = m[2][0] * p[0] + m[2][1] * p[1] + m[2][2];
-            [
-                (m[0][0] * p[0] + m[0][1] * p[1] + m[0][2]) / w,
-                (m[1][0] * p[0] + m[1][1] * p[1] + m[1][2]) / w,
-            ]
-        };
+        let at = |m: &M3, p: [f64; 2]| apply_homography(m, p).unwrap().0;
         let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) < 1e-6;
         let t2 = 600.0 * 2f64.to_radians().tan();
         let level = att(40.0, 0.0, 0.0);
@@ -2778,11 +2773,7 @@ mod tests {
         // A pitched camera sees a body yaw move the static point sideways.
         let att = |heading_deg: f64| attitude(&sample_at(heading_deg, 0.0, 0.0)).unwrap();
         let m = camera_rotation(&test_camera(), &att(40.0), &att(42.0));
-        let w = m[2][0] * 320.0 + m[2][1] * 160.0 + m[2][2];
-        let p = [
-            (m[0][0] * 320.0 + m[0][1] * 160.0 + m[0][2]) / w,
-            (m[1][0] * 320.0 + m[1][1] * 160.0 + m[1][2]) / w,
-        ];
+        let (p, _) = apply_homography(&m, [320.0, 160.0]).unwrap();
         let t2 = 600.0 * 2f64.to_radians().tan();
         assert!(
             (p[0] - (320.0 - t2)).abs() < 0.1 && (p[1] - 160.0).abs() < 0.1,
