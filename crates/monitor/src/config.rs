@@ -181,6 +181,26 @@ impl Config {
             "must be >= 4",
         )?;
         check(
+            d.weak_min_inliers == 0 || d.weak_min_inliers >= 4,
+            "detect.weak_min_inliers",
+            "must be 0 (off) or >= 4",
+        )?;
+        check(
+            (0.0..=0.5).contains(&d.predicted_search),
+            "detect.predicted_search",
+            "must be in [0, 0.5]",
+        )?;
+        check(
+            d.photo_min_ncc > 0.0 && d.photo_min_ncc < 1.0,
+            "detect.photo_min_ncc",
+            "must be in (0, 1)",
+        )?;
+        check(
+            d.photo_min_ratio >= 1.0,
+            "detect.photo_min_ratio",
+            "must be >= 1",
+        )?;
+        check(
             (0.0..=2.0).contains(&d.lamp_height_m),
             "detect.lamp_height_m",
             "must be between 0 and 2",
@@ -285,6 +305,11 @@ impl Config {
             "must be > 0",
         )?;
         check(c.box_margin >= 0.0, "decision.box_margin", "must be >= 0")?;
+        check(
+            c.forget_after_s >= 0.0 && c.forget_after_s.is_finite(),
+            "decision.forget_after_s",
+            "must be a finite number >= 0",
+        )?;
         check(
             c.gate_grace_s >= 0.0 && c.gate_grace_s.is_finite(),
             "decision.gate_grace_s",
@@ -530,6 +555,26 @@ pub struct DetectConfig {
     pub pool_max_age_s: f64,
     /// Inliers of a pooled pose that must come from this frame's own matches.
     pub pool_min_current: usize,
+    /// A full-frame search for a runway not yet found that ends with a pose
+    /// of at least this many inliers (but fewer than `min_inliers`, or a
+    /// pooled pose short of its counts) checks that pose against the pixels:
+    /// the reference warped into the frame by it must correlate with the
+    /// frame there (band-passed, normalised) at least `photo_min_ncc`, and
+    /// `photo_min_ratio` times better than anywhere else in the frame (0 disables).
+    pub weak_min_inliers: usize,
+    /// When everything else finds nothing on a full-frame search for a runway
+    /// not yet found, with telemetry and runway.json: the view the telemetry
+    /// predicts (the reference nearest in distance warped by the camera pose
+    /// of the GNSS position and attitude) is searched for in the frame, within
+    /// this fraction of the image width of where it predicts the runway; the
+    /// best placement must pass the same test as a weak pose. The box is where
+    /// the pixels put it; no corners or pose are reported, since their shape
+    /// is the telemetry's (0 disables).
+    pub predicted_search: f64,
+    /// Correlation the warped reference needs (weak pose, predicted view).
+    pub photo_min_ncc: f64,
+    /// How many times its best correlation elsewhere in the frame that must be.
+    pub photo_min_ratio: f64,
 }
 
 impl Default for DetectConfig {
@@ -559,6 +604,10 @@ impl Default for DetectConfig {
             pool_frames: 3,
             pool_max_age_s: 1.0,
             pool_min_current: 4,
+            weak_min_inliers: 4,
+            predicted_search: 0.08,
+            photo_min_ncc: 0.3,
+            photo_min_ratio: 1.5,
         }
     }
 }
@@ -686,6 +735,10 @@ pub struct DecisionConfig {
     pub fresh_detection_s: f64,
     /// What to report when the detection is stale.
     pub on_stale: StaleAction,
+    /// Once the detection has been stale this long, seconds, the counter
+    /// starts again from 0 at the next fresh one: evidence that old says
+    /// nothing about where the approach goes now (0 = never forget).
+    pub forget_after_s: f64,
     /// What to report on a frame that failed to decode (never LAND).
     pub on_decode_failure: StaleAction,
     /// Freeze the decision at this height above the landing point, metres (needs
@@ -715,6 +768,7 @@ impl Default for DecisionConfig {
             box_margin: 0.0,
             fresh_detection_s: 1.0,
             on_stale: StaleAction::Abort,
+            forget_after_s: 3.0,
             on_decode_failure: StaleAction::Standby,
             gate_height_m: 20.0,
             gate_distance_m: -1.0,
@@ -841,6 +895,10 @@ mod tests {
                 ("pool_frames = 9", "detect.pool_frames"),
                 ("pool_max_age_s = 0.0", "detect.pool_max_age_s"),
                 ("pool_min_current = 3", "detect.pool_min_current"),
+                ("weak_min_inliers = 3", "detect.weak_min_inliers"),
+                ("predicted_search = 0.6", "detect.predicted_search"),
+                ("photo_min_ncc = 1.0", "detect.photo_min_ncc"),
+                ("photo_min_ratio = 0.5", "detect.photo_min_ratio"),
             ],
         );
     }

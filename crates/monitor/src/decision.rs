@@ -38,6 +38,8 @@ pub struct DecisionEngine {
     frozen: Option<Decision>,
     /// When the gate was first reached on this approach (frame time, seconds).
     gate_t: Option<f64>,
+    /// When the detection went stale (frame time, seconds), while it is.
+    stale_since: Option<f64>,
     was_active: bool,
 }
 
@@ -50,6 +52,7 @@ impl DecisionEngine {
             state: Decision::Abort,
             frozen: None,
             gate_t: None,
+            stale_since: None,
             was_active: false,
         }
     }
@@ -79,6 +82,7 @@ impl DecisionEngine {
             self.state = Decision::Abort;
             self.frozen = None;
             self.gate_t = None;
+            self.stale_since = None;
         }
         match self.cfg.mode {
             DecisionMode::Paper => self.update_paper(ev),
@@ -125,6 +129,21 @@ impl DecisionEngine {
         }
         if let Some(f) = self.frozen {
             return f;
+        }
+        // Evidence older than `forget_after_s` is forgotten: measured with
+        // another airfield's references, a counter kept through 60 stale
+        // frames turned one fresh detection with the point outside the box
+        // into LAND at the gate of an off-track approach.
+        if ev.fresh_detection {
+            if let Some(t0) = self.stale_since.take() {
+                let forget = self.cfg.forget_after_s;
+                if forget > 0.0 && ev.time_s - t0 >= forget {
+                    self.counter = 0;
+                    self.state = Decision::Abort;
+                }
+            }
+        } else if self.stale_since.is_none() {
+            self.stale_since = Some(ev.time_s);
         }
         if let Some(b) = ev.bbox {
             let lim = self.cfg.counter_limit;
@@ -313,6 +332,43 @@ mod tests {
             // Fresh again: LAND at once (the counter was kept).
             assert_eq!(e.update(&ev(Some(B), IN)), Decision::Land);
         }
+    }
+
+    #[test]
+    fn a_long_stale_spell_forgets_the_counter() {
+        let cfg = DecisionConfig::default();
+        let mut e = DecisionEngine::new(cfg.clone());
+        let at = |t: f64, fresh: bool, p: [f64; 2]| Evidence {
+            time_s: t,
+            fresh_detection: fresh,
+            ..ev(Some(B), p)
+        };
+        for i in 0..10 {
+            e.update(&at(i as f64 * 0.2, true, IN));
+        }
+        assert_eq!(e.counter(), 10);
+        // Stale for just under `forget_after_s`: the counter is kept.
+        let t0 = 2.0;
+        e.update(&at(t0, false, IN));
+        let back = t0 + cfg.forget_after_s - 0.2;
+        assert_eq!(e.update(&at(back, true, OUT)), Decision::Land);
+        // (The stale frame still showed the point inside: 10 + 1 - 1.)
+        assert_eq!(e.counter(), 10);
+        // Stale for longer: the next fresh frame starts from 0, and one
+        // detection with the point outside is an ABORT, not a LAND.
+        let t1 = back + 0.2;
+        e.update(&at(t1, false, IN));
+        let late = t1 + cfg.forget_after_s;
+        assert_eq!(e.update(&at(late, true, OUT)), Decision::Abort);
+        assert_eq!(e.counter(), -1);
+        // LAND again needs `land_above` fresh frames inside.
+        let mut t = late;
+        for _ in 0..cfg.land_above {
+            t += 0.2;
+            e.update(&at(t, true, IN));
+        }
+        assert_eq!(e.counter(), cfg.land_above - 1);
+        assert_eq!(e.update(&at(t + 0.2, true, IN)), Decision::Land);
     }
 
     #[test]

@@ -91,7 +91,42 @@ pub fn quad_bbox(q: &Quad) -> BBox {
 /// The box of the part of the (convex) quadrilateral inside the image
 /// `[0, w] × [0, h]`, or `None` when nothing is inside.
 pub fn visible_bbox(q: &[[f64; 2]], w: f64, h: f64) -> Option<BBox> {
-    // Sutherland–Hodgman clip of the polygon against the image rectangle.
+    let poly = clip_to_image(q, w, h);
+    if poly.is_empty() {
+        return None;
+    }
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for p in &poly {
+        b[0] = b[0].min(p[0]);
+        b[1] = b[1].min(p[1]);
+        b[2] = b[2].max(p[0]);
+        b[3] = b[3].max(p[1]);
+    }
+    if b[2] - b[0] <= 0.0 || b[3] - b[1] <= 0.0 {
+        None
+    } else {
+        Some(b)
+    }
+}
+
+/// Area of the part of the (convex) polygon inside the image `[0, w] × [0, h]`.
+pub fn visible_area(q: &[[f64; 2]], w: f64, h: f64) -> f64 {
+    let poly = clip_to_image(q, w, h);
+    if poly.len() < 3 {
+        0.0
+    } else {
+        signed_area(&poly).abs()
+    }
+}
+
+/// Sutherland–Hodgman clip of a convex polygon against the image rectangle
+/// (empty when nothing is inside).
+fn clip_to_image(q: &[[f64; 2]], w: f64, h: f64) -> Vec<[f64; 2]> {
     let mut poly: Vec<[f64; 2]> = q.to_vec();
     let edges: [(usize, f64, bool); 4] =
         [(0, 0.0, true), (0, w, false), (1, 0.0, true), (1, h, false)];
@@ -123,26 +158,10 @@ pub fn visible_bbox(q: &[[f64; 2]], w: f64, h: f64) -> Option<BBox> {
         }
         poly = out;
         if poly.is_empty() {
-            return None;
+            break;
         }
     }
-    let mut b = [
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    ];
-    for p in &poly {
-        b[0] = b[0].min(p[0]);
-        b[1] = b[1].min(p[1]);
-        b[2] = b[2].max(p[0]);
-        b[3] = b[3].max(p[1]);
-    }
-    if b[2] - b[0] <= 0.0 || b[3] - b[1] <= 0.0 {
-        None
-    } else {
-        Some(b)
-    }
+    poly
 }
 
 /// Area of a box.
@@ -406,6 +425,16 @@ mod tests {
             [660.0, 300.0],
             [780.0, 500.0],
         ]
+    }
+
+    #[test]
+    fn visible_area_is_the_part_of_the_polygon_in_the_image() {
+        let square = [[-10.0, 10.0], [-10.0, 30.0], [10.0, 30.0], [10.0, 10.0]];
+        assert!((visible_area(&square, 100.0, 100.0) - 200.0).abs() < 1e-9);
+        let inside = [[20.0, 10.0], [20.0, 30.0], [40.0, 30.0], [40.0, 10.0]];
+        assert!((visible_area(&inside, 100.0, 100.0) - 400.0).abs() < 1e-9);
+        let outside = [[-40.0, 10.0], [-40.0, 30.0], [-20.0, 30.0], [-20.0, 10.0]];
+        assert_eq!(visible_area(&outside, 100.0, 100.0), 0.0);
     }
 
     #[test]

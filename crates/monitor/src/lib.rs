@@ -31,6 +31,7 @@ mod plane;
 mod plane_track;
 mod pose;
 mod raster;
+mod verify;
 
 pub use config::{
     Config, DecisionConfig, DecisionMode, DetectConfig, GapAction, PoseConfig, SiftConfig,

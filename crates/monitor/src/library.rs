@@ -46,6 +46,8 @@ pub struct Reference {
     pub height: u32,
     /// SIFT keypoints and descriptors.
     pub features: Features,
+    /// The grey image, for the photometric check of weak poses (see `detect.weak_min_inliers`).
+    pub image: GrayImage,
 }
 
 /// All usable references, and what was wrong with the others.
@@ -234,6 +236,7 @@ impl ReferenceLibrary {
                 width: w,
                 height: h,
                 features,
+                image: img,
             });
         }
         Ok(ReferenceLibrary {

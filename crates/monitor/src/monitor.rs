@@ -15,7 +15,7 @@ use crate::config::{
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
-    near_edge_px, visible_bbox, BBox, Quad, Reject,
+    near_edge_px, visible_area, visible_bbox, BBox, Quad, Reject,
 };
 use crate::guided::{guided_matches, FrameGrid, GuideFrame, GuideSource, Radii};
 use crate::library::{Reference, ReferenceLibrary};
@@ -24,6 +24,7 @@ use crate::plane::{dlt, fit_plane_pose, polish, Ground, PlaneFit, PlanePose, Pla
 use crate::plane_track::{plane_confidence, PlaneTrack};
 use crate::pose::PoseEstimator;
 use crate::raster::{downscale_rgb, gray_crop};
+use crate::verify::{BandPassed, Support, POSE_SLACK_PX};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
 
 /// A clipped outline is rejected when every runway corner is at least this far
@@ -96,6 +97,13 @@ struct Detection {
     confirm_only: bool,
     /// Fitted to the matches of this many frames (see [`PoolFrame`]); 1 for one frame.
     pooled_frames: usize,
+    /// Confirmed by the pixels rather than by enough matches (a weak pose or
+    /// the predicted view, see [`crate::verify`]): what they showed. Such a
+    /// detection places this frame's box only and starts no track (a box
+    /// tracker started on a runway a few pixels across, often partly out of
+    /// the frame, follows the background), so the next frame is searched
+    /// whole again.
+    verified: Option<Support>,
 }
 
 /// A runway leaving the frame through a side takes the plane track's corners
@@ -233,6 +241,9 @@ struct UnmatchedFrame {
     /// Its matches for pooling, when this was a full-frame acquisition search
     /// (see [`PoolFrame`]).
     pool: Option<PoolFrame>,
+    /// Poses of the references tried that failed only on their inlier count,
+    /// for the photometric check (see [`crate::verify`]).
+    weak: Vec<Detection>,
 }
 
 /// The frame's keypoints: full-resolution pixels, and normalised image
@@ -255,21 +266,30 @@ struct PlaneGeometry {
     /// Per library reference: its keypoints on the plane (`None` for a keypoint
     /// above the reference's horizon), or `None` without runway corners.
     references: Vec<Option<Vec<Option<Ground>>>>,
+    /// Per library reference: its map to the plane (`None` without runway corners).
+    planes: Vec<Option<ReferencePlane>>,
 }
 
 impl PlaneGeometry {
     fn new(camera: &Camera, runway: &Runway, lib: &ReferenceLibrary) -> Option<PlaneGeometry> {
         let lens = Lens::new(camera).ok()?;
         let model = RunwayModel::from_runway(runway).ok()?;
+        let planes: Vec<Option<ReferencePlane>> = lib
+            .references
+            .iter()
+            .map(|r| ReferencePlane::new(r, camera, &lens, &model))
+            .collect();
         let references = lib
             .references
             .iter()
-            .map(|r| reference_ground(r, camera, &lens, &model))
+            .zip(&planes)
+            .map(|(r, map)| reference_ground(r, map.as_ref()?, &lens))
             .collect();
         Some(PlaneGeometry {
             lens,
             model,
             references,
+            planes,
         })
     }
 
@@ -287,55 +307,107 @@ impl PlaneGeometry {
 /// reference taken with this camera (same image size) is undistorted first.
 fn reference_ground(
     r: &Reference,
-    camera: &Camera,
+    map: &ReferencePlane,
     lens: &Lens,
-    model: &RunwayModel,
 ) -> Option<Vec<Option<Ground>>> {
-    if !r.has_corners {
-        return None;
-    }
-    let same_camera = r.width == camera.width && r.height == camera.height;
-    let to_plane = |p: [f64; 2]| -> Option<[f64; 2]> {
-        if same_camera {
-            lens.pixel_to_normalised(p[0], p[1])
-                .ok()
-                .map(|(x, y)| [x, y])
-        } else {
-            Some(p)
-        }
-    };
-    let src: Vec<[f64; 2]> = r
-        .corners
-        .iter()
-        .map(|&c| to_plane(c))
-        .collect::<Option<_>>()?;
-    let hm = dlt(&src, &model.corners, &[0, 1, 2, 3])?;
-    let w = |p: [f64; 2]| hm[(2, 0)] * p[0] + hm[(2, 1)] * p[1] + hm[(2, 2)];
-    let ws: Vec<f64> = src.iter().map(|&p| w(p)).collect();
-    let sign = if ws.iter().all(|&v| v > 0.0) {
-        1.0
-    } else if ws.iter().all(|&v| v < 0.0) {
-        -1.0
-    } else {
-        return None;
-    };
     Some(
         r.features
             .keypoints
             .iter()
             .map(|k| {
-                let p = to_plane([k.x as f64, k.y as f64])?;
-                let wp = w(p) * sign;
-                if wp.is_nan() || wp <= 0.0 {
-                    return None;
-                }
-                let v = hm * nalgebra::Vector3::new(p[0], p[1], 1.0);
-                let g = [v[0] / v[2], v[1] / v[2]];
-                (g[0].is_finite() && g[1].is_finite() && g[0].hypot(g[1]) <= MAX_GROUND_M)
-                    .then_some(g)
+                let g = map.to_ground(lens, [k.x as f64, k.y as f64])?;
+                (g[0].hypot(g[1]) <= MAX_GROUND_M).then_some(g)
             })
             .collect(),
     )
+}
+
+/// A reference's map to the runway plane: the homography from its runway
+/// corners (undistorted when it was taken with this camera) to the runway
+/// rectangle, the sign of its `w` on the reference's ground, and its inverse.
+#[derive(Debug, Clone)]
+struct ReferencePlane {
+    to_plane: nalgebra::Matrix3<f64>,
+    from_plane: nalgebra::Matrix3<f64>,
+    sign: f64,
+    same_camera: bool,
+}
+
+impl ReferencePlane {
+    fn new(
+        r: &Reference,
+        camera: &Camera,
+        lens: &Lens,
+        model: &RunwayModel,
+    ) -> Option<ReferencePlane> {
+        if !r.has_corners {
+            return None;
+        }
+        let same_camera = r.width == camera.width && r.height == camera.height;
+        let src: Vec<[f64; 2]> = r
+            .corners
+            .iter()
+            .map(|&c| undistorted(lens, same_camera, c))
+            .collect::<Option<_>>()?;
+        let hm = dlt(&src, &model.corners, &[0, 1, 2, 3])?;
+        let w = |p: [f64; 2]| hm[(2, 0)] * p[0] + hm[(2, 1)] * p[1] + hm[(2, 2)];
+        let ws: Vec<f64> = src.iter().map(|&p| w(p)).collect();
+        let sign = if ws.iter().all(|&v| v > 0.0) {
+            1.0
+        } else if ws.iter().all(|&v| v < 0.0) {
+            -1.0
+        } else {
+            return None;
+        };
+        Some(ReferencePlane {
+            to_plane: hm,
+            from_plane: hm.try_inverse()?,
+            sign,
+            same_camera,
+        })
+    }
+
+    /// The ground point a reference pixel shows (None above its horizon).
+    fn to_ground(&self, lens: &Lens, p: [f64; 2]) -> Option<Ground> {
+        let p = undistorted(lens, self.same_camera, p)?;
+        let v = self.to_plane * nalgebra::Vector3::new(p[0], p[1], 1.0);
+        if v[2].is_nan() || v[2] * self.sign <= 0.0 {
+            return None;
+        }
+        let g = [v[0] / v[2], v[1] / v[2]];
+        (g[0].is_finite() && g[1].is_finite()).then_some(g)
+    }
+
+    /// The reference pixel showing a ground point (None beyond its horizon).
+    fn to_pixel(&self, lens: &Lens, g: Ground) -> Option<[f64; 2]> {
+        let v = self.from_plane * nalgebra::Vector3::new(g[0], g[1], 1.0);
+        // The inverse's w has the sign of 1 / (the forward map's w).
+        if v[2].is_nan() || v[2] * self.sign <= 0.0 {
+            return None;
+        }
+        let q = [v[0] / v[2], v[1] / v[2]];
+        if !(q[0].is_finite() && q[1].is_finite()) {
+            return None;
+        }
+        Some(if self.same_camera {
+            lens.normalised_to_pixel(q[0], q[1])
+        } else {
+            q
+        })
+    }
+}
+
+/// A reference pixel in the plane the corner homography starts from:
+/// undistorted normalised coordinates for a reference taken with this camera,
+/// the pixel itself otherwise.
+fn undistorted(lens: &Lens, same_camera: bool, p: [f64; 2]) -> Option<[f64; 2]> {
+    if same_camera {
+        lens.pixel_to_normalised(p[0], p[1])
+            .ok()
+            .map(|(x, y)| [x, y])
+    } else {
+        Some(p)
+    }
 }
 
 /// The landing monitor. Create once per flight; call [`Monitor::step`] per frame.
@@ -382,6 +454,11 @@ pub struct Monitor {
     refused: Option<((BBox, BBox), bool)>,
     /// Last reported box and polygon (full-resolution pixels).
     last_box: Option<BBox>,
+    /// This frame's box, and the previous frame's, were placed by the
+    /// pixels alone (see `Detection::verified`): no prior for the
+    /// next detection, nothing to coast on.
+    view_box: bool,
+    last_view_box: bool,
     last_corners: Option<Quad>,
     /// Box and polygon of the last accepted detection (to move the polygon with the track).
     det_box: Option<BBox>,
@@ -498,6 +575,8 @@ impl Monitor {
             coast: None,
             refused: None,
             last_box: None,
+            view_box: false,
+            last_view_box: false,
             last_corners: None,
             det_box: None,
             det_corners: None,
@@ -552,6 +631,8 @@ impl Monitor {
         self.growth = None;
         self.det_pose = None;
         self.pose_velocity = None;
+        self.view_box = false;
+        self.last_view_box = false;
     }
 
     /// Processes one frame. Never fails: problems show in the record's `note`,
@@ -973,7 +1054,7 @@ impl Monitor {
         // not gone, when the tracker loses it (its template has left the image):
         // coast on the previous box with the predicted growth until a detection
         // confirms it or the track's age runs out.
-        if tracked.is_none() {
+        if tracked.is_none() && !self.last_view_box {
             if let (Some(lb), Some(g), Some(t)) =
                 (self.last_box, self.growth, self.last_detection_t)
             {
@@ -1056,7 +1137,9 @@ impl Monitor {
             // plausible-looking but wrong outline more often than the track jumps.
             // The prior is the tracked box, or the box reported on the previous
             // frame when the tracker has just lost the runway.
-            let prior = tracked.map(|(b, _)| b).or(self.last_box);
+            let prior = tracked
+                .map(|(b, _)| b)
+                .or(self.last_box.filter(|_| !self.last_view_box));
             // A plane track is backed by many more agreeing points than a box
             // track, so it takes twice the support to overrule.
             let override_inliers = if plane_poly.is_some() {
@@ -1202,7 +1285,10 @@ impl Monitor {
                             && (d.strength < self.cfg.track.planar_min_inliers || d.lights)
                             && tracked
                                 .is_some_and(|(tb, _)| iou(&tb, &d.bbox) >= self.cfg.track.min_iou);
-                        if !confirms_plane {
+                        if d.verified.is_some() {
+                            self.drop_track();
+                            self.view_box = true;
+                        } else if !confirms_plane {
                             self.restart_tracker(img, &d);
                         }
                         self.frames_since_detect = 0;
@@ -1211,6 +1297,19 @@ impl Monitor {
                             self.last_ref = Some(d.lib_index);
                         } else if rec.note.is_none() {
                             rec.note = Some("runway found from its lights".into());
+                        }
+                        if let Some(s) = d.verified {
+                            rec.note.get_or_insert(if d.pose.is_some() {
+                                format!(
+                                    "runway found by a weak pose the pixels confirm ({} inliers, correlation {:.2} against {:.2} elsewhere)",
+                                    d.inliers, s.at_pose, s.elsewhere
+                                )
+                            } else {
+                                format!(
+                                    "runway found where the view the telemetry predicts correlates (moved {}, {} px; correlation {:.2} against {:.2} elsewhere)",
+                                    s.offset.0, s.offset.1, s.at_pose, s.elsewhere
+                                )
+                            });
                         }
                         if d.pooled_frames > 1 {
                             rec.note.get_or_insert(format!(
@@ -1252,6 +1351,7 @@ impl Monitor {
         }
         self.last_box = rec.bbox;
         self.last_corners = rec.corners;
+        self.last_view_box = std::mem::take(&mut self.view_box);
     }
 
     /// With the plane model: how much larger the ground near the aircraft looks
@@ -1350,6 +1450,16 @@ impl Monitor {
     /// Starts tracking from a detection: the plane track when enabled, the
     /// detection is well supported and the ground has corners to follow, else
     /// the box tracker.
+    /// No track: neither the plane track nor the box tracker, nor a coast.
+    fn drop_track(&mut self) {
+        self.plane_track = None;
+        self.plane_last = None;
+        self.plane_motion = None;
+        self.plane_att = [None, None];
+        self.coast = None;
+        self.tracker = None;
+    }
+
     fn restart_tracker(&mut self, img: &RgbImage, d: &Detection) {
         let b = &d.bbox;
         self.plane_track = None;
@@ -1421,6 +1531,10 @@ impl Monitor {
         let pool = unmatched
             .as_mut()
             .and_then(|u| Some((u.pool.take()?, u.factor, u.size)));
+        let mut weak = unmatched
+            .as_mut()
+            .map(|u| std::mem::take(&mut u.weak))
+            .unwrap_or_default();
         let result = if self.cfg.detect.lights {
             self.detect_after_sift(img, roi, sample, why, &mut unmatched)
         } else {
@@ -1431,7 +1545,7 @@ impl Monitor {
         // better when they see it.
         let result = match (result, pool) {
             (Err(why), Some((now, factor, (w, h)))) => {
-                let pooled = match self.detect_pooled(&now, factor, w, h, sample) {
+                let pooled = match self.detect_pooled(&now, factor, w, h, sample, &mut weak) {
                     Some(Ok(mut d)) => {
                         if self.cfg.detect.keyframe_max_chain > 0 {
                             d.frame_features =
@@ -1454,10 +1568,183 @@ impl Monitor {
             }
             (result, _) => result,
         };
-        if result.is_ok() {
+        // Last of all, for a runway not yet found: a weak pose the pixels
+        // confirm (see [`crate::verify`]).
+        let acquiring = acquire_t.is_some() && roi.is_none();
+        let mut band = None;
+        let result = match result {
+            Err(why) if acquiring && !weak.is_empty() => {
+                let band = band.get_or_insert_with(|| band_passed(img));
+                self.verify_weak(band, weak)
+                    .map_err(|e| format!("{why}; {e}"))
+            }
+            result => result,
+        };
+        // And the view the telemetry predicts.
+        let result = match result {
+            Err(why) if acquiring && self.cfg.detect.predicted_search > 0.0 => {
+                let band = band.get_or_insert_with(|| band_passed(img));
+                self.detect_predicted(band, sample)
+                    .map_err(|e| format!("{why}; predicted view: {e}"))
+            }
+            result => result,
+        };
+        // A detection the pixels confirmed is weak evidence: the pool keeps
+        // gathering matches until one stands on its own.
+        if result.as_ref().is_ok_and(|d| d.verified.is_none()) {
             self.pool.clear();
         }
         result
+    }
+
+    /// The weak poses of a search that found nothing, the most inliers first,
+    /// checked against the frame's pixels (see [`crate::verify`]): the first
+    /// the pixels confirm is the detection.
+    fn verify_weak(
+        &self,
+        band: &BandPassed,
+        mut weak: Vec<Detection>,
+    ) -> Result<Detection, String> {
+        let geo = self
+            .plane
+            .as_ref()
+            .ok_or("weak poses need the plane model")?;
+        let dc = &self.cfg.detect;
+        weak.sort_by(|a, b| {
+            b.inliers
+                .cmp(&a.inliers)
+                .then(a.lib_index.cmp(&b.lib_index))
+        });
+        let mut why = Vec::new();
+        for mut d in weak {
+            let (Some(pose), Some(Some(map))) = (d.pose, geo.planes.get(d.lib_index)) else {
+                continue;
+            };
+            let to_reference = |x: f64, y: f64| {
+                let (g, _) = pose.back_project(geo.normalised([x, y])?)?;
+                map.to_pixel(&geo.lens, g).map(|q| (q[0], q[1]))
+            };
+            let r = &self.lib.references[d.lib_index];
+            let name = format!("reference {} ({} inliers)", r.index, d.inliers);
+            let sup = crate::verify::support(band, &r.image, to_reference, d.bbox, POSE_SLACK_PX);
+            match sup {
+                Some(s)
+                    if s.at_pose >= dc.photo_min_ncc
+                        && s.at_pose >= dc.photo_min_ratio * s.elsewhere =>
+                {
+                    d.verified = Some(s);
+                    return Ok(d);
+                }
+                Some(s) => why.push(format!(
+                    "{name}: the pixels do not confirm it (correlation {:.2}, {:.2} elsewhere)",
+                    s.at_pose, s.elsewhere
+                )),
+                None => why.push(format!("{name}: too little of it to check")),
+            }
+        }
+        Err(format!("weak poses: {}", why.join(", ")))
+    }
+
+    /// The view the telemetry predicts, searched for in the frame (see
+    /// `detect.predicted_search`): the references nearest in distance, warped
+    /// by the camera pose of the GNSS position and attitude, correlated with
+    /// the frame about where that pose puts the runway. The box is moved to
+    /// where the pixels put it.
+    fn detect_predicted(
+        &self,
+        band: &BandPassed,
+        sample: Option<&TelemetrySample>,
+    ) -> Result<Detection, String> {
+        let geo = self
+            .plane
+            .as_ref()
+            .ok_or("needs runway.json and detect.plane_pose")?;
+        let s = sample.ok_or("no telemetry")?;
+        let runway = self.runway.as_ref().ok_or("needs runway.json")?;
+        let pose =
+            telemetry_pose(&self.camera, runway, s).ok_or("telemetry gives no camera pose")?;
+        let dc = &self.cfg.detect;
+        let (w, h) = (band.width() as u32, band.height() as u32);
+        let predicted = self.fit_from_pose(geo, pose, 0, w, h, sample)?;
+        let corners = predicted
+            .corners
+            .ok_or("part of the runway is behind the camera")?;
+        let distance = pose.centre().xy().norm();
+        let mut order: Vec<usize> = (0..self.lib.references.len())
+            .filter(|&i| matches!(geo.planes.get(i), Some(Some(_))))
+            .collect();
+        order.sort_by(|&a, &b| {
+            let da = (self.lib.references[a].distance_m - distance).abs();
+            let db = (self.lib.references[b].distance_m - distance).abs();
+            da.total_cmp(&db).then(a.cmp(&b))
+        });
+        let search = (dc.predicted_search * w as f64).round() as i64;
+        let mut why = Vec::new();
+        for li in order.into_iter().take(2) {
+            let Some(Some(map)) = geo.planes.get(li) else {
+                continue;
+            };
+            let to_reference = |x: f64, y: f64| {
+                let (g, _) = pose.back_project(geo.normalised([x, y])?)?;
+                map.to_pixel(&geo.lens, g).map(|q| (q[0], q[1]))
+            };
+            let r = &self.lib.references[li];
+            let sup = crate::verify::support(band, &r.image, to_reference, predicted.bbox, search);
+            match sup {
+                Some(sp)
+                    if sp.at_pose >= dc.photo_min_ncc
+                        && sp.at_pose >= dc.photo_min_ratio * sp.elsewhere =>
+                {
+                    // The runway where the pixels put it, and what of it the
+                    // frame shows (the truth's measure of a visible runway).
+                    let moved =
+                        corners.map(|c| [c[0] + sp.offset.0 as f64, c[1] + sp.offset.1 as f64]);
+                    let (fw, fh) = (w as f64, h as f64);
+                    // Its outline is the telemetry's, some pixels off, so how
+                    // much of a runway at the frame's edge is in view is as
+                    // uncertain as that outline: only a runway wholly in view
+                    // is placed (measured: with the attitude biased by 1-2°, a
+                    // sliver the truth does not count was reported).
+                    let inside = moved
+                        .iter()
+                        .all(|p| p[0] >= 0.0 && p[1] >= 0.0 && p[0] <= fw && p[1] <= fh);
+                    let area = visible_area(&moved, fw, fh);
+                    let bbox =
+                        visible_bbox(&moved, fw, fh).filter(|_| inside && area >= dc.min_area_px);
+                    let Some(bbox) = bbox else {
+                        why.push(format!(
+                            "reference {}: the runway is not wholly in view there",
+                            r.index
+                        ));
+                        continue;
+                    };
+                    return Ok(Detection {
+                        corners: None,
+                        bbox,
+                        lib_index: li,
+                        reference: Some(r.index),
+                        inliers: 0,
+                        strength: 0,
+                        matches: 0,
+                        chain: 0,
+                        h: predicted.h,
+                        w_sign: predicted.w_sign,
+                        pose: None,
+                        frame_features: None,
+                        lights: false,
+                        confirm_only: false,
+                        pooled_frames: 1,
+                        verified: Some(sp),
+                    });
+                }
+                Some(sp) => why.push(format!(
+                    "reference {}: correlation {:.2}, {:.2} elsewhere",
+                    r.index, sp.at_pose, sp.elsewhere
+                )),
+                None => why.push(format!("reference {}: too little of it to check", r.index)),
+            }
+        }
+        Err(why.join(", "))
     }
 
     /// The lights detector when SIFT found no runway, then a keyframe the
@@ -1540,6 +1827,7 @@ impl Monitor {
             lights: true,
             confirm_only: false,
             pooled_frames: 1,
+            verified: None,
         })
     }
 
@@ -1647,6 +1935,7 @@ impl Monitor {
         scored.sort_by(|a, b| b.1.len().cmp(&a.1.len()).then(a.0.cmp(&b.0)));
         let mut why = String::from("no reference matched");
         let mut found: Option<Detection> = None;
+        let mut weak: Vec<Detection> = Vec::new();
         for (li, matches) in scored.iter().take(2) {
             if matches.len() < dc.min_matches {
                 if why == "no reference matched" {
@@ -1658,7 +1947,9 @@ impl Monitor {
                 }
                 break;
             }
-            match self.try_target(Target::Library(*li), matches, &frame, f, w, h, sample) {
+            let mut weak_one = None;
+            let target = Target::Library(*li);
+            match self.try_target(target, matches, &frame, f, w, h, sample, &mut weak_one) {
                 Ok(d) => {
                     found = Some(d);
                     break;
@@ -1666,6 +1957,7 @@ impl Monitor {
                 Err(e) => {
                     self.stats.rejected += 1;
                     why = format!("reference {}: {e}", self.lib.references[*li].index);
+                    weak.extend(weak_one);
                 }
             }
         }
@@ -1701,6 +1993,7 @@ impl Monitor {
                         factor: f,
                         size: (w, h),
                         pool,
+                        weak,
                     })),
                 ))
             }
@@ -1751,6 +2044,7 @@ impl Monitor {
         w: u32,
         h: u32,
         sample: Option<&TelemetrySample>,
+        weak: &mut Vec<Detection>,
     ) -> Option<Result<Detection, String>> {
         let geo = self.plane.as_ref()?;
         let dc = &self.cfg.detect;
@@ -1800,6 +2094,8 @@ impl Monitor {
             if ground.len() == current.len() {
                 continue;
             }
+            // A pose short only of the counts below, for the photometric check.
+            let short = std::cell::Cell::new(None);
             let judge = |fit: PlaneFit| -> Result<Fit, String> {
                 let mine = fit
                     .inliers
@@ -1807,12 +2103,6 @@ impl Monitor {
                     .take(current.len())
                     .filter(|&&b| b)
                     .count();
-                if mine < dc.pool_min_current {
-                    return Err(format!(
-                        "{mine} of the pose's inliers from this frame (< {})",
-                        dc.pool_min_current
-                    ));
-                }
                 let mut distinct: Vec<usize> = keys
                     .iter()
                     .zip(&fit.inliers)
@@ -1821,6 +2111,16 @@ impl Monitor {
                     .collect();
                 distinct.sort_unstable();
                 distinct.dedup();
+                let best = short.get().map_or(0, |(_, n, _)| n);
+                if dc.weak_min_inliers > 0 && distinct.len() >= dc.weak_min_inliers.max(best + 1) {
+                    short.set(Some((fit.pose, distinct.len(), mine)));
+                }
+                if mine < dc.pool_min_current {
+                    return Err(format!(
+                        "{mine} of the pose's inliers from this frame (< {})",
+                        dc.pool_min_current
+                    ));
+                }
                 // No keypoint from the past that this frame lacks: not a pooled
                 // detection but this frame's own pose, for a reference its
                 // search did not accept (measured: with another airfield's
@@ -1880,9 +2180,35 @@ impl Monitor {
                         lights: false,
                         confirm_only: false,
                         pooled_frames: frames,
+                        verified: None,
                     }))
                 }
-                Err(e) => why.push(format!("reference {}: {e}", self.lib.references[*li].index)),
+                Err(e) => {
+                    why.push(format!("reference {}: {e}", self.lib.references[*li].index));
+                    let weak_fit = short.take().and_then(|(pose, n, mine)| {
+                        Some((self.fit_from_pose(geo, pose, n, w, h, sample).ok()?, mine))
+                    });
+                    if let Some((fit, mine)) = weak_fit {
+                        weak.push(Detection {
+                            corners: fit.corners,
+                            bbox: fit.bbox,
+                            lib_index: *li,
+                            reference: Some(self.lib.references[*li].index),
+                            inliers: fit.inliers,
+                            strength: mine,
+                            matches: ground.len(),
+                            chain: 0,
+                            h: fit.h,
+                            w_sign: fit.w_sign,
+                            pose: fit.pose,
+                            frame_features: None,
+                            lights: false,
+                            confirm_only: false,
+                            pooled_frames: frames,
+                            verified: None,
+                        });
+                    }
+                }
             }
         }
         (!why.is_empty()).then(|| Err(why.join(", ")))
@@ -1907,7 +2233,16 @@ impl Monitor {
         if matches.len() < dc.min_matches {
             return None;
         }
-        let out = self.try_target(Target::Keyframe(kf), &matches, frame, f, w, h, sample);
+        let out = self.try_target(
+            Target::Keyframe(kf),
+            &matches,
+            frame,
+            f,
+            w,
+            h,
+            sample,
+            &mut None,
+        );
         if out.is_err() {
             self.stats.rejected += 1;
         }
@@ -2049,10 +2384,30 @@ impl Monitor {
         w: u32,
         h: u32,
         sample: Option<&TelemetrySample>,
+        weak: &mut Option<Detection>,
     ) -> Result<Detection, String> {
         let (lib_index, reference, chain) = match target {
             Target::Library(li) => (li, Some(self.lib.references[li].index), 0),
             Target::Keyframe(kf) => (kf.lib_index, None, kf.chain + 1),
+        };
+        let confirm_only = matches!(target, Target::Keyframe(kf) if kf.from_lights);
+        let detection = |fit: Fit, n_matches: usize| Detection {
+            corners: fit.corners,
+            bbox: fit.bbox,
+            lib_index,
+            reference,
+            inliers: fit.inliers,
+            strength: fit.strength,
+            matches: fit.guided_matches.unwrap_or(0).max(n_matches),
+            chain,
+            h: fit.h,
+            w_sign: fit.w_sign,
+            pose: fit.pose,
+            frame_features: None,
+            lights: false,
+            confirm_only,
+            pooled_frames: 1,
+            verified: None,
         };
         let ground = match target {
             Target::Library(li) => self
@@ -2098,7 +2453,14 @@ impl Monitor {
                     distance: &dist,
                     total: matches.len(),
                 };
-                self.fit_pose(geo, seed, guide, factor, w, h, sample)?
+                let mut weak_fit = None;
+                let fit = self.fit_pose(geo, seed, guide, factor, w, h, sample, &mut weak_fit);
+                // Only a library reference's weak pose is worth a look: a
+                // keyframe's carries the keyframe's own error.
+                if matches!(target, Target::Library(_)) {
+                    *weak = weak_fit.map(|f| detection(f, matches.len()));
+                }
+                fit?
             }
             _ => {
                 let src: Vec<[f64; 2]> = match target {
@@ -2122,23 +2484,7 @@ impl Monitor {
                 self.fit_polygon(&src, &dst, &corners, has_corners, pre, factor, w, h, sample)?
             }
         };
-        Ok(Detection {
-            corners: fit.corners,
-            bbox: fit.bbox,
-            lib_index,
-            reference,
-            inliers: fit.inliers,
-            strength: fit.strength,
-            matches: fit.guided_matches.unwrap_or(0).max(matches.len()),
-            chain,
-            h: fit.h,
-            w_sign: fit.w_sign,
-            pose: fit.pose,
-            frame_features: None,
-            lights: false,
-            confirm_only: matches!(target, Target::Keyframe(kf) if kf.from_lights),
-            pooled_frames: 1,
-        })
+        Ok(detection(fit, matches.len()))
     }
 
     /// The plane model: the camera pose fitted to ground-point ↔ image-point
@@ -2155,6 +2501,7 @@ impl Monitor {
         w: u32,
         h: u32,
         sample: Option<&TelemetrySample>,
+        weak: &mut Option<Fit>,
     ) -> Result<Fit, String> {
         let dc = &self.cfg.detect;
         let lens = &geo.lens;
@@ -2201,6 +2548,11 @@ impl Monitor {
         }
         let inl = fit.count;
         if inl < dc.min_inliers {
+            // Kept for the photometric check (see [`crate::verify`]) if it
+            // passes every other check; guided matching has had its chance.
+            if dc.weak_min_inliers > 0 && inl >= dc.weak_min_inliers && guided_total.is_none() {
+                *weak = self.fit_from_pose(geo, fit.pose, inl, w, h, sample).ok();
+            }
             return Err(format!("{inl} inliers (< {})", dc.min_inliers));
         }
         // A seed too weak on its own is rescued only if guided matching adds
@@ -2516,6 +2868,28 @@ fn expand_about(b: &BBox, focus: [f64; 2], k: f64) -> BBox {
     ]
 }
 
+/// The camera pose over the runway plane that the telemetry gives: the GNSS
+/// position in the runway frame (origin at the landing point, x along the
+/// runway, y to the left, z up), and the attitude with the camera mounted as
+/// [`body_to_camera`] says.
+fn telemetry_pose(camera: &Camera, runway: &Runway, s: &TelemetrySample) -> Option<PlanePose> {
+    let lp = &runway.landing_point;
+    let frame = glidepath_geo::RunwayFrame::new(lp.lat, lp.lon, lp.alt_m, runway.heading_deg);
+    let c = frame.to_runway(s.lat_deg, s.lon_deg, s.alt_m);
+    // Runway axes (along, left, up) to north, east, down.
+    let (sh, ch) = runway.heading_deg.to_radians().sin_cos();
+    let to_ned = nalgebra::Matrix3::new(ch, sh, 0.0, sh, -ch, 0.0, 0.0, 0.0, -1.0);
+    let rot = body_to_camera(camera) * attitude(s)?.transpose() * to_ned;
+    let t = -(rot * nalgebra::Vector3::new(c[0], c[1], c[2]));
+    (rot.iter().chain(t.iter()).all(|v| v.is_finite())).then_some(PlanePose { rot, t })
+}
+
+/// The frame's grey image band-passed for the photometric checks.
+fn band_passed(img: &RgbImage) -> BandPassed {
+    let (w, h) = img.dimensions();
+    BandPassed::new(&gray_crop(img, 0, 0, w, h, 1))
+}
+
 /// The body-to-NED rotation of a telemetry sample (heading, pitch, roll), if finite.
 fn attitude(s: &TelemetrySample) -> Option<Att> {
     let (psi, th, ph) = (
@@ -2659,6 +3033,7 @@ fn wrap_deg(a: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glidepath_io::GeoPoint;
 
     #[test]
     fn tracked_confidence_is_monotone_in_psr_and_bounded() {
@@ -2786,6 +3161,52 @@ mod tests {
         });
         let permuted = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0);
         assert!((level - permuted).abs().max() < 1e-12);
+    }
+
+    #[test]
+    fn the_telemetry_pose_puts_the_landing_point_where_the_camera_sees_it() {
+        // A runway heading east from (0, 0); the aircraft 1000 m short of the
+        // landing point on the centre line, 52.4 m up, level.
+        let gp = |lat: f64, lon: f64| GeoPoint {
+            lat,
+            lon,
+            alt_m: 0.0,
+        };
+        let m_per_deg = 111_320.0;
+        let runway = Runway {
+            name: "T".into(),
+            threshold: gp(0.0, -300.0 / m_per_deg),
+            end: gp(0.0, 1700.0 / m_per_deg),
+            landing_point: gp(0.0, 0.0),
+            width_m: 45.0,
+            length_m: 2000.0,
+            heading_deg: 90.0,
+        };
+        let at = |heading_deg: f64| TelemetrySample {
+            lon_deg: -1000.0 / m_per_deg,
+            alt_m: 52.4,
+            ..sample_at(heading_deg, 0.0, 0.0)
+        };
+        let level = Camera {
+            static_point: [320.0, 180.0],
+            ..test_camera()
+        };
+        let down = (52.4f64 / 1000.0).atan().tan();
+        let pose = telemetry_pose(&level, &runway, &at(90.0)).unwrap();
+        let n = pose.project([0.0, 0.0]).unwrap();
+        assert!(n[0].abs() < 1e-3 && (n[1] - down).abs() < 1e-3, "{n:?}");
+        // The far end lies on the centre column, above the landing point.
+        let far = pose.project([1700.0, 0.0]).unwrap();
+        assert!(far[0].abs() < 1e-3 && far[1] < n[1], "{far:?}");
+        // The left edge (y > 0) is on the left of the image.
+        assert!(pose.project([0.0, 22.5]).unwrap()[0] < 0.0);
+        // Heading 2° to the right puts the landing point 2° to the left.
+        let turned = telemetry_pose(&level, &runway, &at(92.0)).unwrap();
+        let t = turned.project([0.0, 0.0]).unwrap();
+        assert!((t[0] + 2f64.to_radians().tan()).abs() < 2e-3, "{t:?}");
+        // A camera pitched down (static point above the centre) sees it higher.
+        let pitched = telemetry_pose(&test_camera(), &runway, &at(90.0)).unwrap();
+        assert!(pitched.project([0.0, 0.0]).unwrap()[1] < n[1] - 0.02);
     }
 
     #[test]
