@@ -188,9 +188,12 @@ fn frames_found(
 }
 
 /// An approach flown with another airfield's references: no frame may report a
-/// runway, with the default settings or with guided matching on (which, before
-/// a seed below `min_inliers` had to gain 4 inliers, accepted one here at frame
-/// 68 and tracked it for 22 frames).
+/// runway from matches, with the default settings or with guided matching on
+/// (which, before a seed below `min_inliers` had to gain 4 inliers, accepted
+/// one here at frame 68 and tracked it for 22 frames). The view the telemetry
+/// predicts may place the runway (another airfield's runway still looks like
+/// one), but only where it is: before both sides of its correlation test were
+/// searched alike it put boxes 40-50 px off on 8 frames.
 #[test]
 fn another_airfield_s_references_find_no_runway() {
     let dir = out_dir("wrong-refs");
@@ -198,16 +201,38 @@ fn another_airfield_s_references_find_no_runway() {
     sim(&a, 11, 21);
     sim(&b, 12, 22);
     swap_refs(&a, &b);
-    let guided = dir.join("guided.toml");
-    std::fs::write(&guided, "[detect]\nguided = true\n").unwrap();
-    for config in [None, Some(&guided)] {
-        let found = frames_found(&a, &dir.join("results.csv"), config);
+    let (matched, guided) = (dir.join("matched.toml"), dir.join("guided.toml"));
+    std::fs::write(&matched, "[detect]\npredicted_search = 0.0\n").unwrap();
+    std::fs::write(&guided, "[detect]\npredicted_search = 0.0\nguided = true\n").unwrap();
+    for config in [&matched, &guided] {
+        let found = frames_found(&a, &dir.join("results.csv"), Some(config));
         assert!(
             found.is_empty(),
             "config {config:?}: a runway reported on frames {found:?}"
         );
     }
+    frames_found(&a, &dir.join("results.csv"), None);
+    let wrong = wrong_boxes(&a, &dir.join("results.csv"));
+    assert!(wrong.is_empty(), "boxes off the runway on frames {wrong:?}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The frames on which `results` reports a runway that the truth of scenario
+/// `sc` does not show, or a box with IoU < 0.5 with the truth's.
+fn wrong_boxes(sc: &std::path::Path, results: &std::path::Path) -> Vec<String> {
+    let num = |r: &csv::StringRecord, i: usize| r[i].parse::<f64>().unwrap();
+    let truth = records(sc.join("truth.csv"));
+    let results = records(results.to_path_buf());
+    truth
+        .iter()
+        .zip(&results)
+        .filter(|(t, r)| {
+            let tb = [num(t, 4), num(t, 5), num(t, 6), num(t, 7)];
+            let rb = [num(r, 2), num(r, 3), num(r, 4), num(r, 5)];
+            &r[1] == "1" && (&t[2] != "1" || iou(tb, rb) < 0.5)
+        })
+        .map(|(_, r)| r[0].to_string())
+        .collect()
 }
 
 /// The suite's off-track approach in rain flown with world 208's references.
@@ -230,8 +255,13 @@ fn another_airfield_s_references_pool_into_no_runway() {
     );
     sim_world(&b, 208, "nominal", "clear");
     swap_refs(&a, &b);
-    let found = frames_found(&a, &dir.join("results.csv"), None);
+    let matched = dir.join("matched.toml");
+    std::fs::write(&matched, "[detect]\npredicted_search = 0.0\n").unwrap();
+    let found = frames_found(&a, &dir.join("results.csv"), Some(&matched));
     assert!(found.is_empty(), "a runway reported on frames {found:?}");
+    frames_found(&a, &dir.join("results.csv"), None);
+    let wrong = wrong_boxes(&a, &dir.join("results.csv"));
+    assert!(wrong.is_empty(), "boxes off the runway on frames {wrong:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -390,6 +420,106 @@ fn far_out_in_rain_pooled_matches_find_the_runway() {
     assert!(
         found_off + 5 <= found_blind,
         "without telemetry found on {found_blind} of {n} frames (without pooling {found_off})"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The suite's turn onto final in haze (`bench/suite.sh`). Far out, the faint
+/// runway gives SIFT too few matches; the view the telemetry predicts (the
+/// nearest reference warped by the GNSS and attitude pose), correlated with
+/// the frame, finds it. Every box it places must be on the runway, and with
+/// the heading 10° off (beyond its search of 0.08 image widths) it must place
+/// none anywhere else.
+#[test]
+fn in_haze_the_view_the_telemetry_predicts_finds_the_runway() {
+    let dir = out_dir("haze-turn");
+    let sc = dir.join("sc");
+    run_ok(
+        glidepath()
+            .arg("sim")
+            .arg(&sc)
+            .args(["--seed", "1014", "--scene-seed", "1"])
+            .args(["--profile", "turn-onto-final", "--weather", "haze"])
+            .args([
+                "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
+            ]),
+    );
+    let truth = records(sc.join("truth.csv"));
+    let num = |r: &csv::StringRecord, i: usize| r[i].parse::<f64>().unwrap();
+    // Frames placed by the predicted view, and those whose box is wrong.
+    let placed = |dir: &std::path::Path| -> (Vec<usize>, Vec<usize>) {
+        let (results, log) = (
+            records(dir.join("results.csv")),
+            records(dir.join("notes.csv")),
+        );
+        let mut placed = Vec::new();
+        let mut wrong = Vec::new();
+        for ((t, r), l) in truth.iter().zip(&results).zip(&log) {
+            if !l[5].contains("view the telemetry predicts correlates") {
+                continue;
+            }
+            let f: usize = r[0].parse().unwrap();
+            placed.push(f);
+            let tb = [num(t, 4), num(t, 5), num(t, 6), num(t, 7)];
+            let rb = [num(r, 2), num(r, 3), num(r, 4), num(r, 5)];
+            if &t[2] != "1" || iou(tb, rb) < 0.5 {
+                wrong.push(f);
+            }
+        }
+        (placed, wrong)
+    };
+    run_logged(&sc, &dir);
+    let (found, wrong) = placed(&dir);
+    assert!(!found.is_empty(), "the predicted view placed nothing");
+    assert!(wrong.is_empty(), "wrong boxes on frames {wrong:?}");
+    let (n, with, _) = bin_counts(&truth, &records(dir.join("results.csv")), 1000.0..1300.0);
+    // Without it, bin A loses frames.
+    let off = dir.join("off.toml");
+    std::fs::write(&off, "[detect]\npredicted_search = 0.0\n").unwrap();
+    let results = dir.join("off.csv");
+    run_ok(
+        glidepath()
+            .arg("run")
+            .arg(&sc)
+            .arg("--out")
+            .arg(&results)
+            .arg("--config")
+            .arg(&off)
+            .args(["--quiet", "--threads", "1"]),
+    );
+    let (_, without, _) = bin_counts(&truth, &records(results), 1000.0..1300.0);
+    assert!(
+        without < with,
+        "bin A: found on {with} of {n} frames with the predicted view, {without} without"
+    );
+    // The heading 10° off: the runway is outside the search.
+    let tel = sc.join("telemetry.csv");
+    let mut r = csv::Reader::from_path(&tel).unwrap();
+    let head = r.headers().unwrap().clone();
+    let heading = head.iter().position(|h| h == "heading_deg").unwrap();
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    let mut w = csv::Writer::from_path(&tel).unwrap();
+    w.write_record(&head).unwrap();
+    for row in rows {
+        let v: Vec<String> = row
+            .iter()
+            .enumerate()
+            .map(|(i, x)| {
+                if i == heading {
+                    format!("{:.3}", x.parse::<f64>().unwrap() + 10.0)
+                } else {
+                    x.to_string()
+                }
+            })
+            .collect();
+        w.write_record(&v).unwrap();
+    }
+    w.flush().unwrap();
+    run_logged(&sc, &dir);
+    let (_, wrong) = placed(&dir);
+    assert!(
+        wrong.is_empty(),
+        "heading off: wrong boxes on frames {wrong:?}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1691,6 +1691,14 @@ impl Monitor {
             let r = &self.lib.references[li];
             let sup = crate::verify::support(band, &r.image, to_reference, predicted.bbox, search);
             match sup {
+                // A best placement at the search's edge is still rising
+                // beyond it: the runway is not where the telemetry says.
+                Some(sp) if sp.offset.0.abs() >= search || sp.offset.1.abs() >= search => {
+                    why.push(format!(
+                        "reference {}: the correlation peaks at the edge of the search",
+                        r.index
+                    ))
+                }
                 Some(sp)
                     if sp.at_pose >= dc.photo_min_ncc
                         && sp.at_pose >= dc.photo_min_ratio * sp.elsewhere =>

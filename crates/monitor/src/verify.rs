@@ -29,8 +29,13 @@ const GROW: f64 = 0.25;
 const MIN_GROW_PX: f64 = 6.0;
 /// Fewest template pixels the reference covers for a check to be made.
 const MIN_TEMPLATE_PX: usize = 150;
-/// At most this many placements elsewhere (the grid step grows to fit).
-const MAX_PLACEMENTS: usize = 1500;
+/// Step of the placement grids, pixels: each grid point's best shift within
+/// one pixel is found when it is refined, so a peak is not missed.
+const GRID_PX: i64 = 3;
+/// The best placements of a scan that are refined.
+const REFINED: usize = 8;
+/// Template pixels a coarse scan correlates (evenly thinned).
+const COARSE_CELLS: usize = 1024;
 /// At most this many template pixels enter a correlation (evenly thinned).
 const MAX_CELLS: usize = 4096;
 
@@ -145,64 +150,77 @@ pub(crate) fn support(
         c.2 -= mean as f32;
     }
     let score = |dx: i64, dy: i64| ncc(frame, &cells, ox + dx, oy + dy);
-    // Near the pose: every shift within the slack; farther out, a grid of
-    // step 2 refined about its best.
-    let slack = POSE_SLACK_PX;
-    let mut best: Option<(f64, (i64, i64))> = None;
-    let consider = |dx: i64, dy: i64, best: &mut Option<(f64, (i64, i64))>| {
-        if let Some(c) = score(dx, dy) {
-            if best.is_none_or(|(b, _)| c > b) {
-                *best = Some((c, (dx, dy)));
+    // A coarse scan correlates a thinned template, and its best placements
+    // are then refined with the whole one at every shift within one pixel.
+    let thin: Vec<(usize, usize, f32)> = if cells.len() > COARSE_CELLS {
+        let k = cells.len().div_ceil(COARSE_CELLS);
+        cells.iter().copied().step_by(k).collect()
+    } else {
+        cells.clone()
+    };
+    let coarse = |dx: i64, dy: i64| ncc(frame, &thin, ox + dx, oy + dy);
+    // Both sides are searched alike, so that neither wins by being searched
+    // harder: a grid of step `GRID_PX`, its best placements refined.
+    let refine = |at: (i64, i64), keep: &dyn Fn(i64, i64) -> bool| {
+        let mut best: Option<(f64, (i64, i64))> = None;
+        for dy in at.1 - 1..=at.1 + 1 {
+            for dx in at.0 - 1..=at.0 + 1 {
+                if let Some(v) = score(dx, dy).filter(|_| keep(dx, dy)) {
+                    if best.is_none_or(|(b, _)| v > b) {
+                        best = Some((v, (dx, dy)));
+                    }
+                }
             }
         }
+        best
     };
-    let coarse = if search_px > slack { 2 } else { 1 };
-    let reach = search_px.max(slack);
+    let top = |scored: &mut Vec<(f64, (i64, i64))>, keep: &dyn Fn(i64, i64) -> bool| {
+        scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+        scored
+            .iter()
+            .take(REFINED)
+            .filter_map(|&(_, at)| refine(at, keep))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+    };
+    let reach = search_px.max(POSE_SLACK_PX);
+    let mut near: Vec<(f64, (i64, i64))> = Vec::new();
     let mut dy = -reach;
     while dy <= reach {
         let mut dx = -reach;
         while dx <= reach {
-            consider(dx, dy, &mut best);
-            dx += coarse;
-        }
-        dy += coarse;
-    }
-    if coarse > 1 {
-        if let Some((_, (bx, by))) = best {
-            for dy in by - 1..=by + 1 {
-                for dx in bx - 1..=bx + 1 {
-                    consider(dx, dy, &mut best);
-                }
+            if let Some(c) = coarse(dx, dy) {
+                near.push((c, (dx, dy)));
             }
+            dx += if reach > POSE_SLACK_PX { GRID_PX } else { 1 };
         }
+        dy += if reach > POSE_SLACK_PX { GRID_PX } else { 1 };
     }
-    let (at_pose, offset) = best?;
-    // Elsewhere: a grid of placements whose template lies at least half in the
-    // frame and whose runway box does not overlap the pose's.
+    let within = |dx: i64, dy: i64| dx.abs() <= reach + 1 && dy.abs() <= reach + 1;
+    let (at_pose, offset) = top(&mut near, &within)?;
+    // Elsewhere: the same grid over the frame, placements whose template lies
+    // at least half in the frame and whose runway box does not overlap the
+    // one found.
     let (bw, bh) = (runway[2] - runway[0], runway[3] - runway[1]);
-    let area = (fw * fh) / (MAX_PLACEMENTS as f64);
-    let step = area.sqrt().ceil().max(2.0) as i64;
+    let apart = |dx: i64, dy: i64| {
+        ((dx - offset.0) as f64).abs() >= bw || ((dy - offset.1) as f64).abs() >= bh
+    };
     let (tw_i, th_i) = (tw as i64, th as i64);
-    let mut elsewhere = f64::NEG_INFINITY;
-    let mut placements = 0;
-    let mut qy = -th_i / 2;
-    while qy <= frame.height as i64 - th_i / 2 {
-        let mut qx = -tw_i / 2;
-        while qx <= frame.width as i64 - tw_i / 2 {
-            let (dx, dy) = ((qx - ox - offset.0) as f64, (qy - oy - offset.1) as f64);
-            if dx.abs() >= bw || dy.abs() >= bh {
-                if let Some(c) = ncc(frame, &cells, qx, qy) {
-                    elsewhere = elsewhere.max(c);
-                    placements += 1;
+    let mut far: Vec<(f64, (i64, i64))> = Vec::new();
+    let mut qy = -th_i / 2 - oy;
+    while qy <= frame.height as i64 - th_i / 2 - oy {
+        let mut qx = -tw_i / 2 - ox;
+        while qx <= frame.width as i64 - tw_i / 2 - ox {
+            if apart(qx, qy) {
+                if let Some(c) = coarse(qx, qy) {
+                    far.push((c, (qx, qy)));
                 }
             }
-            qx += step;
+            qx += GRID_PX;
         }
-        qy += step;
+        qy += GRID_PX;
     }
-    if placements == 0 {
-        return None;
-    }
+    let placements = far.len();
+    let elsewhere = top(&mut far, &apart)?.0;
     Some(Support {
         at_pose,
         elsewhere,
