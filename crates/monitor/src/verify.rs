@@ -60,10 +60,29 @@ impl BandPassed {
     /// The grey frame minus its Gaussian blur (sigma [`BAND_SIGMA`]).
     pub(crate) fn new(frame: &GrayImage) -> BandPassed {
         let (width, height) = (frame.width() as usize, frame.height() as usize);
-        let raw: Vec<f32> = frame.as_raw().iter().map(|&v| v as f32).collect();
-        let ones = vec![1.0f32; raw.len()];
-        let blurred = masked_blur(&raw, &ones, width, height, BAND_SIGMA);
-        let data = raw.iter().zip(&blurred).map(|(a, b)| a - b).collect();
+        let mut data: Vec<f32> = frame.as_raw().iter().map(|&v| v as f32).collect();
+        let (k, r) = kernel(BAND_SIGMA);
+        let blurred = separable(&data, width, height, &k, r);
+        // Normalised at the borders: the kernel's weight inside the image,
+        // per column and per row (the blur of an all-ones image).
+        let inside = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|i| {
+                    k.iter()
+                        .enumerate()
+                        .filter(|(j, _)| (0..n as isize).contains(&(i as isize + *j as isize - r)))
+                        .map(|(_, v)| v)
+                        .sum()
+                })
+                .collect()
+        };
+        let (cols, rows) = (inside(width), inside(height));
+        for (y, row) in data.chunks_mut(width.max(1)).enumerate() {
+            let b = &blurred[y * width..(y + 1) * width];
+            for ((v, bv), c) in row.iter_mut().zip(b).zip(&cols) {
+                *v -= bv / (c * rows[y]);
+            }
+        }
         BandPassed {
             width,
             height,
@@ -275,10 +294,7 @@ fn bilinear(img: &GrayImage, u: f64, v: f64) -> f32 {
 /// blur of `mask`, so that pixels outside the mask do not darken their
 /// neighbours (0 where the mask's blur is 0).
 fn masked_blur(data: &[f32], mask: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
-    let r = (3.0 * sigma).ceil() as isize;
-    let k: Vec<f32> = (-r..=r)
-        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
-        .collect();
+    let (k, r) = kernel(sigma);
     let weighted: Vec<f32> = data.iter().zip(mask).map(|(d, m)| d * m).collect();
     let num = separable(&weighted, w, h, &k, r);
     let den = separable(mask, w, h, &k, r);
@@ -286,6 +302,15 @@ fn masked_blur(data: &[f32], mask: &[f32], w: usize, h: usize, sigma: f32) -> Ve
         .zip(&den)
         .map(|(n, d)| if *d > 1e-6 { n / d } else { 0.0 })
         .collect()
+}
+
+/// A Gaussian kernel of `sigma` (unnormalised, radius 3 sigma) and its radius.
+fn kernel(sigma: f32) -> (Vec<f32>, isize) {
+    let r = (3.0 * sigma).ceil() as isize;
+    let k = (-r..=r)
+        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    (k, r)
 }
 
 /// Separable convolution with zero outside the image.
@@ -449,6 +474,13 @@ mod tests {
             0
         )
         .is_none());
+    }
+
+    #[test]
+    fn a_band_passed_constant_is_zero_up_to_the_borders() {
+        let frame = GrayImage::from_pixel(23, 17, image::Luma([140]));
+        let b = BandPassed::new(&frame);
+        assert!(b.data.iter().all(|v| v.abs() < 1e-3), "{:?}", b.data);
     }
 
     #[test]
