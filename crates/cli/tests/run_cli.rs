@@ -393,9 +393,14 @@ fn far_out_in_rain_pooled_matches_find_the_runway() {
         located * 100 >= n * 90,
         "placed on {located} of {n} frames in bin A"
     );
-    // Without pooling the same frames lose the runway for a while.
+    // Without pooling the same frames lose the runway for a while (the checks
+    // against the pixels, which come after pooling, off as well).
     let off = dir.join("off.toml");
-    std::fs::write(&off, "[detect]\npool_frames = 0\n").unwrap();
+    std::fs::write(
+        &off,
+        "[detect]\npool_frames = 0\nweak_min_inliers = 0\npredicted_search = 0.0\n",
+    )
+    .unwrap();
     let results = dir.join("off.csv");
     run_ok(
         glidepath()

@@ -17,9 +17,12 @@
 
 use image::GrayImage;
 
-/// Scale of the band-pass, pixels: the template and the frame each minus their
-/// Gaussian blur of this sigma.
-pub(crate) const BAND_SIGMA: f32 = 2.0;
+/// The band-pass, pixels: the template and the frame each blurred by
+/// `FINE_SIGMA` (pixel noise and JPEG blocks out) minus their blur by
+/// `BAND_SIGMA` (sky and haze gradients out). The correlation peak is then a
+/// few pixels wide, which the 3 px placement grids cannot miss.
+const FINE_SIGMA: f32 = 1.0;
+const BAND_SIGMA: f32 = 3.0;
 /// The pose may be this many pixels off: the best correlation within this
 /// shift counts as the pose's.
 pub(crate) const POSE_SLACK_PX: i64 = 2;
@@ -57,32 +60,13 @@ impl BandPassed {
         self.height
     }
 
-    /// The grey frame minus its Gaussian blur (sigma [`BAND_SIGMA`]).
+    /// The grey frame band-passed (see [`FINE_SIGMA`]).
     pub(crate) fn new(frame: &GrayImage) -> BandPassed {
         let (width, height) = (frame.width() as usize, frame.height() as usize);
-        let mut data: Vec<f32> = frame.as_raw().iter().map(|&v| v as f32).collect();
-        let (k, r) = kernel(BAND_SIGMA);
-        let blurred = separable(&data, width, height, &k, r);
-        // Normalised at the borders: the kernel's weight inside the image,
-        // per column and per row (the blur of an all-ones image).
-        let inside = |n: usize| -> Vec<f32> {
-            (0..n)
-                .map(|i| {
-                    k.iter()
-                        .enumerate()
-                        .filter(|(j, _)| (0..n as isize).contains(&(i as isize + *j as isize - r)))
-                        .map(|(_, v)| v)
-                        .sum()
-                })
-                .collect()
-        };
-        let (cols, rows) = (inside(width), inside(height));
-        for (y, row) in data.chunks_mut(width.max(1)).enumerate() {
-            let b = &blurred[y * width..(y + 1) * width];
-            for ((v, bv), c) in row.iter_mut().zip(b).zip(&cols) {
-                *v -= bv / (c * rows[y]);
-            }
-        }
+        let raw: Vec<f32> = frame.as_raw().iter().map(|&v| v as f32).collect();
+        let fine = blur(&raw, width, height, FINE_SIGMA);
+        let coarse = blur(&raw, width, height, BAND_SIGMA);
+        let data = fine.iter().zip(&coarse).map(|(a, b)| a - b).collect();
         BandPassed {
             width,
             height,
@@ -149,13 +133,14 @@ pub(crate) fn support(
     if mask.iter().filter(|&&m| m > 0.0).count() < MIN_TEMPLATE_PX {
         return None;
     }
+    let fine = masked_blur(&t, &mask, tw, th, FINE_SIGMA);
     let blurred = masked_blur(&t, &mask, tw, th, BAND_SIGMA);
     // Template pixels (offset in the template, band-passed value), zero-mean.
     let mut cells: Vec<(usize, usize, f32)> = Vec::new();
     for y in 0..th {
         for x in 0..tw {
             if mask[y * tw + x] > 0.0 {
-                cells.push((x, y, t[y * tw + x] - blurred[y * tw + x]));
+                cells.push((x, y, fine[y * tw + x] - blurred[y * tw + x]));
             }
         }
     }
@@ -288,6 +273,31 @@ fn bilinear(img: &GrayImage, u: f64, v: f64) -> f32 {
     let top = p(x0, y0) * (1.0 - ax) + p(x1, y0) * ax;
     let bottom = p(x0, y1) * (1.0 - ax) + p(x1, y1) * ax;
     top * (1.0 - ay) + bottom * ay
+}
+
+/// Gaussian blur of a whole image, normalised at the borders by the kernel's
+/// weight inside the image (per column times per row).
+fn blur(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+    let (k, r) = kernel(sigma);
+    let mut out = separable(data, w, h, &k, r);
+    let inside = |n: usize| -> Vec<f32> {
+        (0..n)
+            .map(|i| {
+                k.iter()
+                    .enumerate()
+                    .filter(|(j, _)| (0..n as isize).contains(&(i as isize + *j as isize - r)))
+                    .map(|(_, v)| v)
+                    .sum()
+            })
+            .collect()
+    };
+    let (cols, rows) = (inside(w), inside(h));
+    for (y, row) in out.chunks_mut(w.max(1)).enumerate() {
+        for (v, c) in row.iter_mut().zip(&cols) {
+            *v /= c * rows[y];
+        }
+    }
+    out
 }
 
 /// Gaussian blur by normalised convolution: the blur of `data · mask` over the
