@@ -38,7 +38,7 @@ const GRID_PX: i64 = 3;
 /// The best placements of a scan that are refined.
 const REFINED: usize = 8;
 /// Template pixels a coarse scan correlates (evenly thinned).
-const COARSE_CELLS: usize = 1024;
+const COARSE_CELLS: usize = 512;
 /// At most this many template pixels enter a correlation (evenly thinned).
 const MAX_CELLS: usize = 4096;
 
