@@ -402,16 +402,7 @@ fn far_out_in_rain_pooled_matches_find_the_runway() {
     )
     .unwrap();
     let results = dir.join("off.csv");
-    run_ok(
-        glidepath()
-            .arg("run")
-            .arg(&sc)
-            .arg("--out")
-            .arg(&results)
-            .arg("--config")
-            .arg(&off)
-            .args(["--quiet", "--threads", "1"]),
-    );
+    frames_found(&sc, &results, Some(&off));
     let (_, found_off, _) = bin_a(&records(results));
     assert!(
         found_off + 5 <= found,
@@ -482,16 +473,7 @@ fn in_haze_the_view_the_telemetry_predicts_finds_the_runway() {
     let off = dir.join("off.toml");
     std::fs::write(&off, "[detect]\npredicted_search = 0.0\n").unwrap();
     let results = dir.join("off.csv");
-    run_ok(
-        glidepath()
-            .arg("run")
-            .arg(&sc)
-            .arg("--out")
-            .arg(&results)
-            .arg("--config")
-            .arg(&off)
-            .args(["--quiet", "--threads", "1"]),
-    );
+    frames_found(&sc, &results, Some(&off));
     let (_, without, _) = bin_counts(&truth, &records(results), 1000.0..1300.0);
     assert!(
         without < with,

@@ -2170,52 +2170,34 @@ impl Monitor {
                         .map_err(|_| e)
                         .and_then(&judge)
                 });
+            let detection = |fit: Fit| Detection {
+                corners: fit.corners,
+                bbox: fit.bbox,
+                lib_index: *li,
+                reference: Some(self.lib.references[*li].index),
+                inliers: fit.inliers,
+                strength: fit.strength,
+                matches: ground.len(),
+                chain: 0,
+                h: fit.h,
+                w_sign: fit.w_sign,
+                pose: fit.pose,
+                frame_features: None,
+                lights: false,
+                confirm_only: false,
+                pooled_frames: frames,
+                verified: None,
+            };
             match outcome {
-                Ok(fit) => {
-                    return Some(Ok(Detection {
-                        corners: fit.corners,
-                        bbox: fit.bbox,
-                        lib_index: *li,
-                        reference: Some(self.lib.references[*li].index),
-                        inliers: fit.inliers,
-                        strength: fit.strength,
-                        matches: ground.len(),
-                        chain: 0,
-                        h: fit.h,
-                        w_sign: fit.w_sign,
-                        pose: fit.pose,
-                        frame_features: None,
-                        lights: false,
-                        confirm_only: false,
-                        pooled_frames: frames,
-                        verified: None,
-                    }))
-                }
+                Ok(fit) => return Some(Ok(detection(fit))),
                 Err(e) => {
                     why.push(format!("reference {}: {e}", self.lib.references[*li].index));
                     let weak_fit = short.take().and_then(|(pose, n, mine)| {
-                        Some((self.fit_from_pose(geo, pose, n, w, h, sample).ok()?, mine))
+                        let mut fit = self.fit_from_pose(geo, pose, n, w, h, sample).ok()?;
+                        fit.strength = mine;
+                        Some(fit)
                     });
-                    if let Some((fit, mine)) = weak_fit {
-                        weak.push(Detection {
-                            corners: fit.corners,
-                            bbox: fit.bbox,
-                            lib_index: *li,
-                            reference: Some(self.lib.references[*li].index),
-                            inliers: fit.inliers,
-                            strength: mine,
-                            matches: ground.len(),
-                            chain: 0,
-                            h: fit.h,
-                            w_sign: fit.w_sign,
-                            pose: fit.pose,
-                            frame_features: None,
-                            lights: false,
-                            confirm_only: false,
-                            pooled_frames: frames,
-                            verified: None,
-                        });
-                    }
+                    weak.extend(weak_fit.map(detection));
                 }
             }
         }
