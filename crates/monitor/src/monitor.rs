@@ -611,12 +611,7 @@ impl Monitor {
     }
 
     fn reset_vision(&mut self) {
-        self.tracker = None;
-        self.plane_track = None;
-        self.plane_last = None;
-        self.plane_motion = None;
-        self.plane_att = [None, None];
-        self.coast = None;
+        self.drop_track();
         self.refused = None;
         self.last_box = None;
         self.last_corners = None;
@@ -1447,9 +1442,6 @@ impl Monitor {
         }
     }
 
-    /// Starts tracking from a detection: the plane track when enabled, the
-    /// detection is well supported and the ground has corners to follow, else
-    /// the box tracker.
     /// No track: neither the plane track nor the box tracker, nor a coast.
     fn drop_track(&mut self) {
         self.plane_track = None;
@@ -1460,13 +1452,12 @@ impl Monitor {
         self.tracker = None;
     }
 
+    /// Starts tracking from a detection: the plane track when enabled, the
+    /// detection is well supported and the ground has corners to follow, else
+    /// the box tracker.
     fn restart_tracker(&mut self, img: &RgbImage, d: &Detection) {
         let b = &d.bbox;
-        self.plane_track = None;
-        self.plane_last = None;
-        self.plane_motion = None;
-        self.plane_att = [None, None];
-        self.coast = None;
+        self.drop_track();
         // The plane track carries the detection's polygon exactly, errors
         // included; a weakly supported detection starts the box tracker, which
         // re-centres on the runway's appearance, until a strong one arrives.
