@@ -10,11 +10,20 @@ refined every N frames (and at once when the tracker reports a loss). The
 decision is the paper's counter: static point inside the box +1, outside -1,
 counter < 0 -> ABORT, STANDBY while inactive.
 
+With --stills the frames are taken as independent photographs (stills seconds
+apart, as in the real-cockpit development split): detection runs on every
+active frame, there is no tracker, and no box is carried from one frame to the
+next; a frame without a detection reports no box. The decision counter is
+kept exactly as above.
+
 Writes results.csv with the columns of FORMATS.md (plus the optional polygon,
 reference and inlier columns), and prints a one-line JSON summary on stdout.
 
 Usage: peer_opencv.py SCENARIO --out results.csv [--refine-every 10]
-       [--ratio 0.75] [--min-matches 10] [--threads 1]
+       [--ratio 0.75] [--min-matches 10] [--threads 1] [--stills]
+
+Needs OpenCV with SIFT and the CSRT tracker:
+    pip install opencv-contrib-python-headless
 """
 
 import argparse
@@ -24,8 +33,12 @@ import os
 import sys
 import time
 
-import cv2
-import numpy as np
+try:
+    import cv2
+    import numpy as np
+except ImportError as e:
+    sys.exit(f"peer_opencv.py: {e}; install OpenCV (with SIFT and the contrib trackers) and NumPy with\n"
+             "    python3 -m pip install opencv-contrib-python-headless")
 
 
 def load_json(path):
@@ -69,6 +82,8 @@ def main():
     ap.add_argument("--ratio", type=float, default=0.75)
     ap.add_argument("--min-matches", type=int, default=10)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--stills", action="store_true",
+                    help="frames are independent stills: detect on every frame, no tracker, no box carried over")
     args = ap.parse_args()
     cv2.setNumThreads(args.threads)
 
@@ -163,9 +178,10 @@ def main():
                 if det is not None:
                     box, poly, ref, inl = det
                     source = "detect"
-                    tracker = cv2.TrackerCSRT.create()
-                    x0, y0, x1, y1 = box
-                    tracker.init(img, (int(x0), int(y0), max(1, int(x1 - x0)), max(1, int(y1 - y0))))
+                    if not args.stills:  # stills: no tracker, so every frame is detected afresh
+                        tracker = cv2.TrackerCSRT.create()
+                        x0, y0, x1, y1 = box
+                        tracker.init(img, (int(x0), int(y0), max(1, int(x1 - x0)), max(1, int(y1 - y0))))
                     since = 0
                 elif tracked is not None:
                     box, source = tracked, "track"

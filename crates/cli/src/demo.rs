@@ -111,6 +111,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             out: dir.join("results.csv"),
             decision: Some(args.decision),
             tracker: None,
+            stills: false,
             telemetry: None,
             annotate,
             log: None,

@@ -53,6 +53,11 @@ pub struct Args {
     /// Tracker (overrides the config's track.tracker).
     #[arg(long, value_enum)]
     pub tracker: Option<TrackerArg>,
+    /// Every frame is an independent image (stills seconds apart): no track,
+    /// keyframe, pooling or anything else carried between frames, SIFT on the
+    /// whole frame at full size (the config's run.stills).
+    #[arg(long)]
+    pub stills: bool,
     /// telemetry.csv (instead of the scenario's; aligned to frames by time for --video).
     #[arg(long)]
     pub telemetry: Option<PathBuf>,
@@ -200,6 +205,9 @@ pub fn load_config(args: &Args) -> anyhow::Result<Config> {
                 TrackerArg::Mosse => TrackerChoice::Mosse,
                 TrackerArg::None => TrackerChoice::None,
             };
+        }
+        if args.stills {
+            cfg.run.stills = true;
         }
     })
 }

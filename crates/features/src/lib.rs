@@ -15,8 +15,10 @@ pub mod matching;
 pub mod normalize;
 pub mod rng;
 pub mod sift;
+pub mod similarity;
 
 pub use homography::find_homography;
+pub use similarity::find_similarity;
 pub use matching::match_descriptors;
 pub use normalize::{Clahe, Normalize};
 pub use sift::{Sift, SiftParams};

@@ -27,6 +27,19 @@ pub struct Config {
     pub telemetry: TelemetryConfig,
     /// Vision-only position relative to the runway from each detected polygon.
     pub pose: PoseConfig,
+    /// How the frames relate to each other (a video, or independent stills).
+    pub run: RunConfig,
+}
+
+/// How the frames of a run relate to each other.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunConfig {
+    /// Every frame is an independent image (photographs seconds apart, a
+    /// shuffled test set): nothing is carried from one frame to the next, no
+    /// track, keyframe, pooled matches or prior; SIFT runs on the whole frame
+    /// at its full size. The decision counter still runs over the frames.
+    pub stills: bool,
 }
 
 /// The vision-only pose estimate (position relative to the runway, glide-path
@@ -63,6 +76,7 @@ impl Default for Config {
             decision: DecisionConfig::default(),
             telemetry: TelemetryConfig::default(),
             pose: PoseConfig::default(),
+            run: RunConfig::default(),
         }
     }
 }
@@ -102,6 +116,24 @@ impl Config {
             message,
         })?;
         Ok(cfg)
+    }
+
+    /// The settings `run.stills` stands for: every frame searched whole, at
+    /// full size (`detect.max_frame_width` at least `frame_width`), with no
+    /// tracker, plane track, keyframe or pooling, and detection on every frame.
+    /// Without `run.stills` the configuration is returned as it is.
+    pub fn effective(&self, frame_width: u32) -> Config {
+        let mut c = self.clone();
+        if c.run.stills {
+            c.track.tracker = TrackerChoice::None;
+            c.track.planar = false;
+            c.track.refine_every = 1;
+            c.detect.keyframe_max_chain = 0;
+            c.detect.pool_frames = 0;
+            c.detect.roi_margin = 0.0;
+            c.detect.max_frame_width = c.detect.max_frame_width.max(frame_width);
+        }
+        c
     }
 
     /// Writes the configuration as TOML (every key, with its value).
@@ -575,6 +607,33 @@ pub struct DetectConfig {
     pub photo_min_ncc: f64,
     /// How many times its best correlation elsewhere in the frame that must be.
     pub photo_min_ratio: f64,
+    /// The map fitted from a reference to the frame when there is no plane
+    /// model (no runway.json, or a reference without runway corners).
+    pub model: FitModel,
+    /// With the similarity model: a full-frame search looks again, closer,
+    /// where its best fit puts a reference (the reference's whole image
+    /// mapped into the frame, twice its size), SIFT at twice the scale there.
+    /// A runway a few pixels across gives SIFT a handful of keypoints in the
+    /// whole frame and many in the enlarged region. The closer look's
+    /// detection, when it passes every check, replaces the first.
+    pub zoom: bool,
+}
+
+/// The map fitted from a reference's matched keypoints to the frame's when
+/// the runway plane is not surveyed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FitModel {
+    /// Rotation, uniform scale and translation (4 degrees of freedom, 2
+    /// points a sample). A reference cut from another view of the approach
+    /// differs from the frame mostly by range, position and roll; a few true
+    /// matches fix a similarity, where a homography fitted to them can stretch
+    /// the runway anywhere. Every reference with enough matches is fitted and
+    /// the one with the most inliers wins.
+    Similarity,
+    /// A free homography (8 degrees of freedom), the seed paper's; the two
+    /// references with the most matches are tried.
+    Homography,
 }
 
 impl Default for DetectConfig {
@@ -608,6 +667,8 @@ impl Default for DetectConfig {
             predicted_search: 0.08,
             photo_min_ncc: 0.3,
             photo_min_ratio: 1.5,
+            model: FitModel::Similarity,
+            zoom: true,
         }
     }
 }

@@ -34,7 +34,7 @@ mod raster;
 mod verify;
 
 pub use config::{
-    Config, DecisionConfig, DecisionMode, DetectConfig, GapAction, PoseConfig, SiftConfig,
+    Config, DecisionConfig, DecisionMode, DetectConfig, FitModel, GapAction, PoseConfig, RunConfig, SiftConfig,
     StaleAction, TelemetryConfig, TelemetryMode, TrackConfig, TrackerChoice,
 };
 pub use library::{Reference, ReferenceLibrary};

@@ -2,7 +2,9 @@
 
 use std::time::Instant;
 
-use glidepath_features::{find_homography, match_descriptors, Match, RansacParams, Sift};
+use glidepath_features::{
+    find_homography, find_similarity, match_descriptors, Match, RansacParams, Sift,
+};
 use glidepath_geo::{haversine_m, LocalFrame};
 use glidepath_guidance::{Lens, RunwayModel};
 use glidepath_io::{Camera, Decision, Runway, Source};
@@ -10,7 +12,8 @@ use glidepath_track::{Rect, Tracker, TrackerKind};
 use image::RgbImage;
 
 use crate::config::{
-    Config, DecisionMode, DetectConfig, GapAction, StaleAction, TelemetryMode, TrackerChoice,
+    Config, DecisionMode, DetectConfig, FitModel, GapAction, StaleAction, TelemetryMode,
+    TrackerChoice,
 };
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
@@ -64,6 +67,15 @@ pub struct MonitorStats {
 
 /// A 3×3 matrix, row-major.
 type M3 = [[f64; 3]; 3];
+
+/// Inliers a reference's similarity needs before the frame is searched again,
+/// closer, where it puts the reference (`detect.zoom`): 4, twice the 2 points
+/// that fix a similarity, so that the guess is over-determined.
+const ZOOM_MIN_INLIERS: usize = 4;
+
+/// Smallest side of the region a closer look searches, pixels: SIFT's
+/// coarsest octaves need some room around a runway a few pixels across.
+const ZOOM_MIN_PX: f64 = 160.0;
 
 /// A successful detection.
 #[derive(Debug, Clone)]
@@ -537,6 +549,7 @@ impl Monitor {
                 ));
             }
         }
+        let config = config.effective(camera.width);
         let pose = runway
             .as_ref()
             .and_then(|r| PoseEstimator::new(r, &config.pose));
@@ -635,6 +648,10 @@ impl Monitor {
     pub fn step(&mut self, input: FrameInput<'_>) -> FrameRecord {
         let t0 = Instant::now();
         self.stats.frames += 1;
+        if self.cfg.run.stills {
+            // An independent image: nothing seen before may place the runway.
+            self.reset_vision();
+        }
         if let Some(prev) = self.last_time {
             let dt = input.time_s - prev;
             if dt.is_finite() && dt > 0.0 && dt < 10.0 {
@@ -1935,7 +1952,13 @@ impl Monitor {
         let mut why = String::from("no reference matched");
         let mut found: Option<Detection> = None;
         let mut weak: Vec<Detection> = Vec::new();
-        for (li, matches) in scored.iter().take(2) {
+        // A similarity is cheap to fit and tells a reference at the frame's
+        // range from one with more, scattered matches: every reference with
+        // enough matches is fitted and the most inliers win (ties: more
+        // matches, then the lower index). A homography tries the best two.
+        let every = self.plane.is_none() && dc.model == FitModel::Similarity;
+        let tries = if every { scored.len() } else { 2 };
+        for (li, matches) in scored.iter().take(tries) {
             if matches.len() < dc.min_matches {
                 if why == "no reference matched" {
                     why = format!(
@@ -1950,8 +1973,12 @@ impl Monitor {
             let target = Target::Library(*li);
             match self.try_target(target, matches, &frame, f, w, h, sample, &mut weak_one) {
                 Ok(d) => {
-                    found = Some(d);
-                    break;
+                    if found.as_ref().is_none_or(|b| d.inliers > b.inliers) {
+                        found = Some(d);
+                    }
+                    if !every {
+                        break;
+                    }
                 }
                 Err(e) => {
                     self.stats.rejected += 1;
@@ -1970,6 +1997,19 @@ impl Monitor {
                 Some(Ok(d)) => found = Some(d),
                 Some(Err(e)) => why = format!("{why}; keyframe: {e}"),
                 None => {}
+            }
+        }
+        // A runway a few pixels across gives few matches: look again, closer,
+        // where the best fit puts its reference.
+        if every && roi.is_none() && self.cfg.detect.zoom {
+            let view = match &found {
+                Some(d) => Some((d.lib_index, d.h)),
+                None => self.zoom_candidate(&scored, &frame),
+            };
+            if let Some(region) = view.and_then(|(li, m)| self.zoom_region(li, &m, w, h)) {
+                if let Ok(d) = self.detect_sift(img, Some(region), sample, false, None) {
+                    return Ok(d);
+                }
             }
         }
         match found {
@@ -1997,6 +2037,69 @@ impl Monitor {
                 ))
             }
         }
+    }
+
+    /// The reference whose similarity has the most inliers (at least
+    /// [`ZOOM_MIN_INLIERS`]), and that similarity, for a closer look when no
+    /// reference had enough.
+    fn zoom_candidate(
+        &self,
+        scored: &[(usize, Vec<Match>)],
+        frame: &FramePoints,
+    ) -> Option<(usize, M3)> {
+        let params = RansacParams {
+            threshold: self.cfg.detect.ransac_threshold_px,
+            max_iters: self.cfg.detect.ransac_iters,
+            seed: 0x7a6f_6f6d,
+            ..Default::default()
+        };
+        let mut best: Option<(usize, usize, M3)> = None;
+        for (li, matches) in scored.iter().filter(|(_, m)| m.len() >= ZOOM_MIN_INLIERS) {
+            let kp = &self.lib.references[*li].features.keypoints;
+            let src: Vec<[f64; 2]> = matches
+                .iter()
+                .map(|m| [kp[m.query].x as f64, kp[m.query].y as f64])
+                .collect();
+            let dst: Vec<[f64; 2]> = matches.iter().map(|m| frame.pixels[m.train]).collect();
+            let Ok(fit) = find_similarity(&src, &dst, &params) else {
+                continue;
+            };
+            let n = fit.inliers.iter().filter(|&&b| b).count();
+            if n >= ZOOM_MIN_INLIERS && best.as_ref().is_none_or(|b| n > b.1) {
+                best = Some((*li, n, fit.h));
+            }
+        }
+        best.map(|(li, _, m)| (li, m))
+    }
+
+    /// The whole image of reference `li` (the runway and the context it was
+    /// cut with) mapped into the frame by `m`, grown by half its size on every
+    /// side and to at least [`ZOOM_MIN_PX`] across, clipped to the frame. None
+    /// when it maps off the frame or covers most of it (nothing to zoom).
+    fn zoom_region(&self, li: usize, m: &M3, w: u32, h: u32) -> Option<BBox> {
+        let r = &self.lib.references[li];
+        let (rw, rh) = (r.width as f64, r.height as f64);
+        let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+        for p in [[0.0, 0.0], [rw, 0.0], [rw, rh], [0.0, rh]] {
+            let (q, wv) = apply_homography(m, p)?;
+            if !(wv > 0.0) {
+                return None;
+            }
+            b = [b[0].min(q[0]), b[1].min(q[1]), b[2].max(q[0]), b[3].max(q[1])];
+        }
+        let (cx, cy) = ((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0);
+        let half_w = ((b[2] - b[0]) * 1.0).max(ZOOM_MIN_PX / 2.0);
+        let half_h = ((b[3] - b[1]) * 1.0).max(ZOOM_MIN_PX / 2.0);
+        let (fw, fh) = (w as f64, h as f64);
+        let region = [
+            (cx - half_w).max(0.0),
+            (cy - half_h).max(0.0),
+            (cx + half_w).min(fw),
+            (cy + half_h).min(fh),
+        ];
+        let big = (region[2] - region[0]) * (region[3] - region[1]) > 0.5 * fw * fh;
+        let empty = region[2] - region[0] < 16.0 || region[3] - region[1] < 16.0;
+        (!big && !empty && region.iter().all(|v| v.is_finite())).then_some(region)
     }
 
     /// This frame's ratio-test matches with the plane points of their reference
@@ -2254,7 +2357,11 @@ impl Monitor {
             seed: 0x6c69_6465,
             ..Default::default()
         };
-        let hm = find_homography(src, dst, &params).map_err(|e| e.to_string())?;
+        let hm = match dc.model {
+            FitModel::Similarity => find_similarity(src, dst, &params),
+            FitModel::Homography => find_homography(src, dst, &params),
+        }
+        .map_err(|e| e.to_string())?;
         let inl = hm.inliers.iter().filter(|&&b| b).count();
         if inl < dc.min_inliers {
             return Err(format!("{inl} inliers (< {})", dc.min_inliers));
