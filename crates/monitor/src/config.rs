@@ -119,7 +119,8 @@ impl Config {
     }
 
     /// The settings `run.stills` stands for: every frame searched whole, at
-    /// full size (`detect.max_frame_width` at least `frame_width`), with no
+    /// full size (`detect.max_frame_width` at least `frame_width`, the
+    /// keypoint budget grown with the area), with no
     /// tracker, plane track, keyframe or pooling, and detection on every frame.
     /// Without `run.stills` the configuration is returned as it is.
     pub fn effective(&self, frame_width: u32) -> Config {
@@ -131,7 +132,13 @@ impl Config {
             c.detect.keyframe_max_chain = 0;
             c.detect.pool_frames = 0;
             c.detect.roi_margin = 0.0;
-            c.detect.max_frame_width = c.detect.max_frame_width.max(frame_width);
+            // The same keypoint density as a frame downscaled to max_frame_width.
+            let wider = frame_width as f64 / c.detect.max_frame_width.max(1) as f64;
+            if wider > 1.0 {
+                let budget = c.sift.max_frame_features as f64 * wider * wider;
+                c.sift.max_frame_features = budget.round() as usize;
+                c.detect.max_frame_width = frame_width;
+            }
         }
         c
     }
@@ -201,6 +208,11 @@ impl Config {
         )?;
         check(d.min_matches >= 4, "detect.min_matches", "must be >= 4")?;
         check(d.min_inliers >= 4, "detect.min_inliers", "must be >= 4")?;
+        check(
+            d.min_runway_inliers >= 3,
+            "detect.min_runway_inliers",
+            "must be >= 3",
+        )?;
         check(d.pool_frames <= 8, "detect.pool_frames", "must be <= 8")?;
         check(
             d.pool_max_age_s > 0.0 && d.pool_max_age_s <= 10.0,
@@ -607,8 +619,9 @@ pub struct DetectConfig {
     pub photo_min_ncc: f64,
     /// How many times its best correlation elsewhere in the frame that must be.
     pub photo_min_ratio: f64,
-    /// The map fitted from a reference to the frame when there is no plane
-    /// model (no runway.json, or a reference without runway corners).
+    /// The map fitted from a reference (or the keyframe) to the frame when
+    /// the runway is not surveyed (no runway.json, or `plane_pose` off). With
+    /// the plane model, what it cannot fit keeps the free homography.
     pub model: FitModel,
     /// With the similarity model: a full-frame search looks again, closer,
     /// where its best fit puts a reference (the reference's whole image
@@ -617,6 +630,13 @@ pub struct DetectConfig {
     /// whole frame and many in the enlarged region. The closer look's
     /// detection, when it passes every check, replaces the first.
     pub zoom: bool,
+    /// With the similarity model: inliers near the runway a fit needs (its
+    /// reference keypoint within the runway's box grown by half its size on
+    /// every side). Only they place the runway: a fit to the cockpit's frame
+    /// or the skyline in a reference's context has many inliers and none
+    /// there. A similarity has 4 degrees of freedom, so 5 over-determine it
+    /// more than 8 do a homography's 8.
+    pub min_runway_inliers: usize,
 }
 
 /// The map fitted from a reference's matched keypoints to the frame's when
@@ -669,6 +689,7 @@ impl Default for DetectConfig {
             photo_min_ratio: 1.5,
             model: FitModel::Similarity,
             zoom: true,
+            min_runway_inliers: 5,
         }
     }
 }

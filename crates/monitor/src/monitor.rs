@@ -73,6 +73,17 @@ type M3 = [[f64; 3]; 3];
 /// that fix a similarity, so that the guess is over-determined.
 const ZOOM_MIN_INLIERS: usize = 4;
 
+/// How far around the runway's box in a reference its matches count as the
+/// runway's neighbourhood, as a fraction of the box's size on every side (see
+/// `runway_support`): half, midway to the edge of the context a reference is
+/// usually cut with (one runway size).
+const RUNWAY_NEIGHBOURHOOD: f64 = 0.5;
+
+/// Largest roll between a reference and the frame a similarity may show,
+/// degrees: an approach is flown within some 30° of bank, so two views of it
+/// differ by less; a fit turning the reference further matched something else.
+const MAX_ROLL_CHANGE_DEG: f64 = 45.0;
+
 /// Smallest side of the region a closer look searches, pixels: SIFT's
 /// coarsest octaves need some room around a runway a few pixels across.
 const ZOOM_MIN_PX: f64 = 160.0;
@@ -1958,13 +1969,18 @@ impl Monitor {
         // matches, then the lower index). A homography tries the best two.
         let every = self.plane.is_none() && dc.model == FitModel::Similarity;
         let tries = if every { scored.len() } else { 2 };
+        let floor = if every {
+            dc.min_runway_inliers
+        } else {
+            dc.min_matches
+        };
         for (li, matches) in scored.iter().take(tries) {
-            if matches.len() < dc.min_matches {
+            if matches.len() < floor {
                 if why == "no reference matched" {
                     why = format!(
                         "best reference has {} good matches (< {})",
                         matches.len(),
-                        dc.min_matches
+                        floor
                     );
                 }
                 break;
@@ -2002,14 +2018,24 @@ impl Monitor {
         // A runway a few pixels across gives few matches: look again, closer,
         // where the best fit puts its reference.
         if every && roi.is_none() && self.cfg.detect.zoom {
-            let view = match &found {
-                Some(d) => Some((d.lib_index, d.h)),
-                None => self.zoom_candidate(&scored, &frame),
-            };
-            if let Some(region) = view.and_then(|(li, m)| self.zoom_region(li, &m, w, h)) {
+            let mut views = self.zoom_candidates(&scored, &frame);
+            if let Some(d) = &found {
+                views.retain(|v| v.0 != d.lib_index);
+                views.insert(0, (d.lib_index, d.h));
+            }
+            let mut closer: Option<Detection> = None;
+            for (li, m) in views.into_iter().take(2) {
+                let Some(region) = self.zoom_region(li, &m, w, h) else {
+                    continue;
+                };
                 if let Ok(d) = self.detect_sift(img, Some(region), sample, false, None) {
-                    return Ok(d);
+                    if closer.as_ref().is_none_or(|c| d.inliers > c.inliers) {
+                        closer = Some(d);
+                    }
                 }
+            }
+            if let Some(d) = closer {
+                return Ok(d);
             }
         }
         match found {
@@ -2039,21 +2065,24 @@ impl Monitor {
         }
     }
 
-    /// The reference whose similarity has the most inliers (at least
-    /// [`ZOOM_MIN_INLIERS`]), and that similarity, for a closer look when no
-    /// reference had enough.
-    fn zoom_candidate(
+    /// Where to look closer (reference, similarity): the fit with the most
+    /// inliers anywhere in the reference (its context locates it even when
+    /// the runway itself shows few keypoints), then the one with the most
+    /// near the runway, when that is another reference's. Each needs at least
+    /// [`ZOOM_MIN_INLIERS`] of the kind it is ranked by.
+    fn zoom_candidates(
         &self,
         scored: &[(usize, Vec<Match>)],
         frame: &FramePoints,
-    ) -> Option<(usize, M3)> {
+    ) -> Vec<(usize, M3)> {
         let params = RansacParams {
             threshold: self.cfg.detect.ransac_threshold_px,
             max_iters: self.cfg.detect.ransac_iters,
             seed: 0x7a6f_6f6d,
             ..Default::default()
         };
-        let mut best: Option<(usize, usize, M3)> = None;
+        // (reference, inliers, inliers near the runway, similarity)
+        let mut fits: Vec<(usize, usize, usize, M3)> = Vec::new();
         for (li, matches) in scored.iter().filter(|(_, m)| m.len() >= ZOOM_MIN_INLIERS) {
             let kp = &self.lib.references[*li].features.keypoints;
             let src: Vec<[f64; 2]> = matches
@@ -2064,12 +2093,27 @@ impl Monitor {
             let Ok(fit) = find_similarity(&src, &dst, &params) else {
                 continue;
             };
-            let n = fit.inliers.iter().filter(|&&b| b).count();
-            if n >= ZOOM_MIN_INLIERS && best.as_ref().is_none_or(|b| n > b.1) {
-                best = Some((*li, n, fit.h));
+            if check_roll(&fit.h).is_err() {
+                continue;
+            }
+            let corners = &self.lib.references[*li].corners;
+            let near = runway_support(&src, &fit.inliers, corners, None);
+            let all = fit.inliers.iter().filter(|&&b| b).count();
+            fits.push((*li, all, near, fit.h));
+        }
+        let by = |key: fn(&(usize, usize, usize, M3)) -> usize| {
+            fits.iter()
+                .filter(|f| key(f) >= ZOOM_MIN_INLIERS)
+                .max_by(|a, b| key(a).cmp(&key(b)).then(b.0.cmp(&a.0)))
+                .map(|f| (f.0, f.3))
+        };
+        let mut views: Vec<(usize, M3)> = by(|f| f.1).into_iter().collect();
+        if let Some(v) = by(|f| f.2) {
+            if views.iter().all(|u| u.0 != v.0) {
+                views.push(v);
             }
         }
-        best.map(|(li, _, m)| (li, m))
+        views
     }
 
     /// The whole image of reference `li` (the runway and the context it was
@@ -2357,17 +2401,34 @@ impl Monitor {
             seed: 0x6c69_6465,
             ..Default::default()
         };
-        let hm = match dc.model {
+        // The plane model's scenarios keep the homography for what it cannot fit.
+        let model = if self.plane.is_none() {
+            dc.model
+        } else {
+            FitModel::Homography
+        };
+        let hm = match model {
             FitModel::Similarity => find_similarity(src, dst, &params),
             FitModel::Homography => find_homography(src, dst, &params),
         }
         .map_err(|e| e.to_string())?;
-        let inl = hm.inliers.iter().filter(|&&b| b).count();
-        if inl < dc.min_inliers {
-            return Err(format!("{inl} inliers (< {})", dc.min_inliers));
-        }
+        let mut inl = hm.inliers.iter().filter(|&&b| b).count();
         if (inl as f64) < dc.min_inlier_ratio * src.len() as f64 {
             return Err(format!("{inl} of {} matches are inliers", src.len()));
+        }
+        if model == FitModel::Similarity {
+            check_roll(&hm.h)?;
+            // What places the runway is what lies near it (see `runway_support`).
+            let near = runway_support(src, &hm.inliers, corners, pre.map(|p| p.0));
+            if near < dc.min_runway_inliers {
+                return Err(format!(
+                    "{near} inliers near the runway (< {}), {inl} in all",
+                    dc.min_runway_inliers
+                ));
+            }
+            inl = near;
+        } else if inl < dc.min_inliers {
+            return Err(format!("{inl} inliers (< {})", dc.min_inliers));
         }
         // Which side of the homography's horizon the scene is on: that of the inliers.
         let Some(first) = hm.inliers.iter().position(|&b| b) else {
@@ -2830,6 +2891,47 @@ type MappedPolygon = (Vec<[f64; 2]>, Vec<[f64; 2]>, bool);
 /// Maps the reference polygon through `h`, clipping it first to the part in front
 /// of the camera (the side of the homography's horizon where `w` has `w_sign`).
 /// Returns the (clipped) reference polygon, its image, and whether nothing was clipped.
+/// The inliers of a fit whose reference point lies near the runway: within
+/// the runway's box in the reference grown by [`RUNWAY_NEIGHBOURHOOD`] of its
+/// size on every side (`pre` maps the runway's corners into the space of `src`
+/// when that is a keyframe's). A reference is cut with context around the
+/// runway, and the cockpit's frame, the glare shield or the horizon can fill
+/// that context: a fit to them matches the frame's own cockpit or skyline and
+/// says nothing of where the runway is. Matches on and beside the runway do.
+fn runway_support(src: &[[f64; 2]], inliers: &[bool], corners: &Quad, pre: Option<&M3>) -> usize {
+    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    for &c in corners {
+        let c = match pre {
+            None => c,
+            Some(m) => match apply_homography(m, c) {
+                Some((q, _)) => q,
+                None => return 0,
+            },
+        };
+        b = [b[0].min(c[0]), b[1].min(c[1]), b[2].max(c[0]), b[3].max(c[1])];
+    }
+    let gx = (b[2] - b[0]) * RUNWAY_NEIGHBOURHOOD;
+    let gy = (b[3] - b[1]) * RUNWAY_NEIGHBOURHOOD;
+    let near = |p: &[f64; 2]| {
+        p[0] >= b[0] - gx && p[0] <= b[2] + gx && p[1] >= b[1] - gy && p[1] <= b[3] + gy
+    };
+    src.iter()
+        .zip(inliers)
+        .filter(|(p, &inlier)| inlier && near(p))
+        .count()
+}
+
+/// Refuses a similarity that turns the reference by more than [`MAX_ROLL_CHANGE_DEG`].
+fn check_roll(m: &M3) -> Result<(), String> {
+    let roll = m[1][0].atan2(m[0][0]).to_degrees();
+    if roll.abs() > MAX_ROLL_CHANGE_DEG {
+        return Err(format!(
+            "the fit turns the reference by {roll:.0} deg (more than {MAX_ROLL_CHANGE_DEG})"
+        ));
+    }
+    Ok(())
+}
+
 fn map_polygon(h: &[[f64; 3]; 3], quad: &Quad, w_sign: f64) -> Option<MappedPolygon> {
     let wf = |p: [f64; 2]| w_sign * (h[2][0] * p[0] + h[2][1] * p[1] + h[2][2]);
     let ws: Vec<f64> = quad.iter().map(|&p| wf(p)).collect();
