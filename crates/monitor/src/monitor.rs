@@ -11,6 +11,7 @@ use glidepath_io::{Camera, Decision, Runway, Source};
 use glidepath_track::{Rect, Tracker, TrackerKind};
 use image::RgbImage;
 
+use crate::continuity::{Glimpse, MIN_CONTINUITY};
 use crate::config::{
     Config, DecisionMode, DetectConfig, FitModel, GapAction, StaleAction, TelemetryMode,
     TrackerChoice,
@@ -63,6 +64,9 @@ pub struct MonitorStats {
     pub decode_failures: u64,
     /// Frames during a telemetry gap.
     pub telemetry_gaps: u64,
+    /// Frames whose view did not continue the last one where the runway was
+    /// (a cut, a gap, a restart): searched afresh, nothing inherited.
+    pub content_jumps: u64,
 }
 
 /// A 3×3 matrix, row-major.
@@ -502,6 +506,9 @@ pub struct Monitor {
     /// Smoothed frame interval, seconds (for the time windows that must span a refinement period).
     frame_dt: Option<f64>,
     last_time: Option<f64>,
+    /// Where the runway was in the last frame that placed it, for the
+    /// continuity test (see [`crate::continuity`]); None in stills mode.
+    glimpse: Option<Glimpse>,
     stats: MonitorStats,
 }
 
@@ -615,6 +622,7 @@ impl Monitor {
             was_active: false,
             frame_dt: None,
             last_time: None,
+            glimpse: None,
             stats: MonitorStats::default(),
         })
     }
@@ -652,6 +660,7 @@ impl Monitor {
         self.pose_velocity = None;
         self.view_box = false;
         self.last_view_box = false;
+        self.glimpse = None;
     }
 
     /// Processes one frame. Never fails: problems show in the record's `note`,
@@ -800,7 +809,25 @@ impl Monitor {
                     self.camera.height
                 ));
             }
-            Some(img) => self.vision(img, input.time_s, sample.as_ref(), &mut rec),
+            Some(img) => {
+                let jumped = self
+                    .glimpse
+                    .take()
+                    .map(|g| g.continuity(img))
+                    .filter(|&c| c < MIN_CONTINUITY);
+                if let Some(c) = jumped {
+                    // A cut, a gap or a restart: nothing seen before places the runway.
+                    self.reset_vision();
+                    self.stats.content_jumps += 1;
+                    rec.note = Some(format!(
+                        "the view jumped (correlation {c:.2} with the last frame where the runway was); searching afresh"
+                    ));
+                }
+                self.vision(img, input.time_s, sample.as_ref(), &mut rec);
+                if !self.cfg.run.stills {
+                    self.glimpse = rec.bbox.and_then(|b| Glimpse::take(img, &b));
+                }
+            }
         }
 
         if let (Source::Detect, Some(p)) = (rec.source, &self.pose) {
@@ -2413,10 +2440,14 @@ impl Monitor {
         }
         .map_err(|e| e.to_string())?;
         let mut inl = hm.inliers.iter().filter(|&&b| b).count();
-        if (inl as f64) < dc.min_inlier_ratio * src.len() as f64 {
-            return Err(format!("{inl} of {} matches are inliers", src.len()));
-        }
+        let ratio_ok = |inl: usize| {
+            if (inl as f64) < dc.min_inlier_ratio * src.len() as f64 {
+                return Err(format!("{inl} of {} matches are inliers", src.len()));
+            }
+            Ok(())
+        };
         if model == FitModel::Similarity {
+            ratio_ok(inl)?;
             check_roll(&hm.h)?;
             // What places the runway is what lies near it (see `runway_support`).
             let near = runway_support(src, &hm.inliers, corners, pre.map(|p| p.0));
@@ -2429,6 +2460,8 @@ impl Monitor {
             inl = near;
         } else if inl < dc.min_inliers {
             return Err(format!("{inl} inliers (< {})", dc.min_inliers));
+        } else {
+            ratio_ok(inl)?;
         }
         // Which side of the homography's horizon the scene is on: that of the inliers.
         let Some(first) = hm.inliers.iter().position(|&b| b) else {
