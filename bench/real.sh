@@ -23,7 +23,7 @@
 # split: OpenCV takes a second or more per 1920x1080 frame), --count
 # (frames on the contact sheet, 12).
 # Environment: GLIDEPATH_ARGS (split on spaces) replaces the default
-# `--stills`, for example with a --config that stands in for it on a binary
+# `--stills --config OUTDIR/no-cache.toml` (no reference cache is written into DIR), for example with a --config that stands in for it on a binary
 # without the flag; the flags after `--` are added to it. PYTHON (python3).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -67,8 +67,12 @@ bin=$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")
   echo "real.sh: the OpenCV peer needs OpenCV with SIFT: $python -m pip install opencv-contrib-python-headless" >&2
   exit 1
 }
+# The data folder stays read-only: by default the runs write no reference cache
+# (refs/.glidepath-cache) into it.
+mkdir -p "$out"
+printf '[sift]\ncache = false\n' >"$out/no-cache.toml"
 # The glidepath flags reach the workers through the environment (one per line).
-read -r -a flags <<<"${GLIDEPATH_ARGS---stills}"
+read -r -a flags <<<"${GLIDEPATH_ARGS---stills --config $out/no-cache.toml}"
 flags+=("$@")
 RUN_FLAGS=""; (( ${#flags[@]} )) && RUN_FLAGS=$(printf '%s\n' "${flags[@]}")
 if grep -qx -- --stills <<<"$RUN_FLAGS" && ! "$bin" run --help 2>/dev/null | grep -q -- '--stills'; then

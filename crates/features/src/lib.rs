@@ -18,10 +18,10 @@ pub mod sift;
 pub mod similarity;
 
 pub use homography::find_homography;
-pub use similarity::find_similarity;
 pub use matching::match_descriptors;
 pub use normalize::{Clahe, Normalize};
 pub use sift::{Sift, SiftParams};
+pub use similarity::find_similarity;
 
 /// A fingerprint of this build's SIFT and normalisation source (computed by the
 /// build script): feature caches key on it, so a cache written by a build

@@ -66,7 +66,7 @@ fn fit(src: &[[f64; 2]], dst: &[[f64; 2]], idx: &[usize]) -> Option<Sim> {
         num_b += px * qy - py * qx;
         den += px * px + py * py;
     }
-    if !(den > 1e-12) {
+    if den.is_nan() || den <= 1e-12 {
         return None;
     }
     let (a, b) = (num_a / den, num_b / den);

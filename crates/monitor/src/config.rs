@@ -1053,6 +1053,40 @@ mod tests {
     }
 
     #[test]
+    fn stills_carry_nothing_between_frames_and_search_at_full_size() {
+        let video = Config::default();
+        assert_eq!(video.effective(1920), video, "video mode is left as it is");
+        let mut c = Config::default();
+        c.run.stills = true;
+        let e = c.effective(1920);
+        assert_eq!(e.track.tracker, TrackerChoice::None);
+        assert!(!e.track.planar);
+        assert_eq!(e.track.refine_every, 1);
+        assert_eq!(e.detect.keyframe_max_chain, 0);
+        assert_eq!(e.detect.pool_frames, 0);
+        assert_eq!(e.detect.roi_margin, 0.0);
+        assert_eq!(e.detect.max_frame_width, 1920);
+        // 1920 px against 1280: 2.25 times the area, the same keypoint density.
+        assert_eq!(e.sift.max_frame_features, 3375);
+        // A frame narrower than max_frame_width keeps the budget.
+        assert_eq!(c.effective(640).sift.max_frame_features, 1500);
+        assert!(
+            Config::from_toml_str("[run]\nstills = true\n")
+                .unwrap()
+                .run
+                .stills
+        );
+        assert!(Config::from_toml_str("[detect]\nmin_runway_inliers = 2\n").is_err());
+        assert_eq!(
+            Config::from_toml_str("[detect]\nmodel = \"homography\"\n")
+                .unwrap()
+                .detect
+                .model,
+            FitModel::Homography
+        );
+    }
+
+    #[test]
     fn unreadable_file_names_the_file() {
         let err = Config::from_toml_file(Path::new("/nonexistent/glidepath.toml"))
             .unwrap_err()

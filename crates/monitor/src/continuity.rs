@@ -60,15 +60,18 @@ fn cells(img: &RgbImage, r: [u32; 4]) -> Vec<f64> {
             n[cy * CELLS + cx] += 1;
         }
     }
-    sum.iter().zip(&n).map(|(s, &k)| s / k.max(1) as f64).collect()
+    sum.iter()
+        .zip(&n)
+        .map(|(s, &k)| s / k.max(1) as f64)
+        .collect()
 }
 
 /// Whether the cells hold no contrast (a spread under one grey level).
 fn flat(c: &[f64]) -> bool {
-    let (lo, hi) = c
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |m, &v| (m.0.min(v), m.1.max(v)));
-    !(hi - lo >= 1.0)
+    let (lo, hi) = c.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, &v| {
+        (m.0.min(v), m.1.max(v))
+    });
+    (hi - lo).is_nan() || hi - lo < 1.0
 }
 
 /// Normalised correlation of `a` and `b` over their overlap when `b` is

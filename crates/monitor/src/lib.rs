@@ -35,8 +35,8 @@ mod raster;
 mod verify;
 
 pub use config::{
-    Config, DecisionConfig, DecisionMode, DetectConfig, FitModel, GapAction, PoseConfig, RunConfig, SiftConfig,
-    StaleAction, TelemetryConfig, TelemetryMode, TrackConfig, TrackerChoice,
+    Config, DecisionConfig, DecisionMode, DetectConfig, FitModel, GapAction, PoseConfig, RunConfig,
+    SiftConfig, StaleAction, TelemetryConfig, TelemetryMode, TrackConfig, TrackerChoice,
 };
 pub use library::{Reference, ReferenceLibrary};
 pub use monitor::{Monitor, MonitorStats};

@@ -11,11 +11,11 @@ use glidepath_io::{Camera, Decision, Runway, Source};
 use glidepath_track::{Rect, Tracker, TrackerKind};
 use image::RgbImage;
 
-use crate::continuity::{Glimpse, MIN_CONTINUITY};
 use crate::config::{
     Config, DecisionMode, DetectConfig, FitModel, GapAction, StaleAction, TelemetryMode,
     TrackerChoice,
 };
+use crate::continuity::{Glimpse, MIN_CONTINUITY};
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
@@ -2150,13 +2150,23 @@ impl Monitor {
     fn zoom_region(&self, li: usize, m: &M3, w: u32, h: u32) -> Option<BBox> {
         let r = &self.lib.references[li];
         let (rw, rh) = (r.width as f64, r.height as f64);
-        let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+        let mut b = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
         for p in [[0.0, 0.0], [rw, 0.0], [rw, rh], [0.0, rh]] {
             let (q, wv) = apply_homography(m, p)?;
-            if !(wv > 0.0) {
+            if wv.is_nan() || wv <= 0.0 {
                 return None;
             }
-            b = [b[0].min(q[0]), b[1].min(q[1]), b[2].max(q[0]), b[3].max(q[1])];
+            b = [
+                b[0].min(q[0]),
+                b[1].min(q[1]),
+                b[2].max(q[0]),
+                b[3].max(q[1]),
+            ];
         }
         let (cx, cy) = ((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0);
         let half_w = ((b[2] - b[0]) * 1.0).max(ZOOM_MIN_PX / 2.0);
@@ -2932,7 +2942,12 @@ type MappedPolygon = (Vec<[f64; 2]>, Vec<[f64; 2]>, bool);
 /// that context: a fit to them matches the frame's own cockpit or skyline and
 /// says nothing of where the runway is. Matches on and beside the runway do.
 fn runway_support(src: &[[f64; 2]], inliers: &[bool], corners: &Quad, pre: Option<&M3>) -> usize {
-    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
     for &c in corners {
         let c = match pre {
             None => c,
@@ -2941,7 +2956,12 @@ fn runway_support(src: &[[f64; 2]], inliers: &[bool], corners: &Quad, pre: Optio
                 None => return 0,
             },
         };
-        b = [b[0].min(c[0]), b[1].min(c[1]), b[2].max(c[0]), b[3].max(c[1])];
+        b = [
+            b[0].min(c[0]),
+            b[1].min(c[1]),
+            b[2].max(c[0]),
+            b[3].max(c[1]),
+        ];
     }
     let gx = (b[2] - b[0]) * RUNWAY_NEIGHBOURHOOD;
     let gy = (b[3] - b[1]) * RUNWAY_NEIGHBOURHOOD;
@@ -3430,6 +3450,29 @@ mod tests {
         // A camera pitched down (static point above the centre) sees it higher.
         let pitched = telemetry_pose(&test_camera(), &runway, &at(90.0)).unwrap();
         assert!(pitched.project([0.0, 0.0]).unwrap()[1] < n[1] - 0.02);
+    }
+
+    #[test]
+    fn only_matches_beside_the_runway_support_it() {
+        // Runway box 40..60 x 40..80 in the reference; half its size around it counts.
+        let corners: Quad = [[40.0, 80.0], [40.0, 40.0], [60.0, 40.0], [60.0, 80.0]];
+        let src = [
+            [50.0, 60.0],
+            [32.0, 25.0],
+            [69.0, 99.0],
+            [29.0, 60.0],
+            [5.0, 5.0],
+            [50.0, 61.0],
+        ];
+        let inliers = [true, true, true, true, true, false];
+        // Inside, on the grown edge (30..70 x 20..100) twice; outside twice; one outlier.
+        assert_eq!(runway_support(&src, &inliers, &corners, None), 3);
+        // Through a keyframe's map (a shift by 100 px), the same points moved alike.
+        let shift: M3 = [[1.0, 0.0, 100.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let moved: Vec<[f64; 2]> = src.iter().map(|p| [p[0] + 100.0, p[1]]).collect();
+        assert_eq!(runway_support(&moved, &inliers, &corners, Some(&shift)), 3);
+        assert!(check_roll(&[[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]).is_err());
+        assert!(check_roll(&[[0.9, -0.1, 0.0], [0.1, 0.9, 0.0], [0.0, 0.0, 1.0]]).is_ok());
     }
 
     #[test]
