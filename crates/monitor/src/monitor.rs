@@ -2045,7 +2045,7 @@ impl Monitor {
         // A runway a few pixels across gives few matches: look again, closer,
         // where the best fit puts its reference.
         if every && roi.is_none() && self.cfg.detect.zoom {
-            let mut views = self.zoom_candidates(&scored, &frame);
+            let mut views = self.zoom_candidates(&scored, &frame, f);
             if let Some(d) = &found {
                 views.retain(|v| v.0 != d.lib_index);
                 views.insert(0, (d.lib_index, d.h));
@@ -2096,14 +2096,17 @@ impl Monitor {
     /// inliers anywhere in the reference (its context locates it even when
     /// the runway itself shows few keypoints), then the one with the most
     /// near the runway, when that is another reference's. Each needs at least
-    /// [`ZOOM_MIN_INLIERS`] of the kind it is ranked by.
+    /// [`ZOOM_MIN_INLIERS`] of the kind it is ranked by. `factor` is the
+    /// frame's downscale before SIFT.
     fn zoom_candidates(
         &self,
         scored: &[(usize, Vec<Match>)],
         frame: &FramePoints,
+        factor: f64,
     ) -> Vec<(usize, M3)> {
         let params = RansacParams {
-            threshold: self.cfg.detect.ransac_threshold_px,
+            // Pixels of the frame SIFT saw, as in `fit_polygon`.
+            threshold: self.cfg.detect.ransac_threshold_px * factor,
             max_iters: self.cfg.detect.ransac_iters,
             seed: 0x7a6f_6f6d,
             ..Default::default()
