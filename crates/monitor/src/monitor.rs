@@ -815,21 +815,15 @@ impl Monitor {
                     .take()
                     .map(|g| g.continuity(img))
                     .filter(|&c| c < MIN_CONTINUITY);
-                if jumped.is_some() {
+                if let Some(c) = jumped {
                     // A cut, a gap or a restart: nothing seen before places the runway.
                     self.reset_vision();
                     self.stats.content_jumps += 1;
+                    rec.note = Some(format!(
+                        "the view jumped (correlation {c:.2} with the last frame where the runway was); searching afresh"
+                    ));
                 }
                 self.vision(img, input.time_s, sample.as_ref(), &mut rec);
-                if let Some(c) = jumped {
-                    let jump = format!(
-                        "the view jumped (correlation {c:.2} with the last frame where the runway was); searched afresh"
-                    );
-                    rec.note = Some(match rec.note.take() {
-                        Some(n) => format!("{jump}; {n}"),
-                        None => jump,
-                    });
-                }
                 if !self.cfg.run.stills {
                     self.glimpse = rec.bbox.and_then(|b| Glimpse::take(img, &b));
                 }
