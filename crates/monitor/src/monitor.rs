@@ -15,7 +15,6 @@ use crate::config::{
     Config, DecisionMode, DetectConfig, FitModel, GapAction, StaleAction, TelemetryMode,
     TrackerChoice,
 };
-use crate::continuity::{Glimpse, MIN_CONTINUITY};
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
@@ -64,9 +63,6 @@ pub struct MonitorStats {
     pub decode_failures: u64,
     /// Frames during a telemetry gap.
     pub telemetry_gaps: u64,
-    /// Frames whose view did not continue the last one where the runway was
-    /// (a cut, a gap, a restart): searched afresh, nothing inherited.
-    pub content_jumps: u64,
 }
 
 /// A 3×3 matrix, row-major.
@@ -506,9 +502,6 @@ pub struct Monitor {
     /// Smoothed frame interval, seconds (for the time windows that must span a refinement period).
     frame_dt: Option<f64>,
     last_time: Option<f64>,
-    /// Where the runway was in the last frame that placed it, for the
-    /// continuity test (see [`crate::continuity`]); None in stills mode.
-    glimpse: Option<Glimpse>,
     stats: MonitorStats,
 }
 
@@ -622,7 +615,6 @@ impl Monitor {
             was_active: false,
             frame_dt: None,
             last_time: None,
-            glimpse: None,
             stats: MonitorStats::default(),
         })
     }
@@ -660,7 +652,6 @@ impl Monitor {
         self.pose_velocity = None;
         self.view_box = false;
         self.last_view_box = false;
-        self.glimpse = None;
     }
 
     /// Processes one frame. Never fails: problems show in the record's `note`,
@@ -809,25 +800,7 @@ impl Monitor {
                     self.camera.height
                 ));
             }
-            Some(img) => {
-                let jumped = self
-                    .glimpse
-                    .take()
-                    .map(|g| g.continuity(img))
-                    .filter(|&c| c < MIN_CONTINUITY);
-                if let Some(c) = jumped {
-                    // A cut, a gap or a restart: nothing seen before places the runway.
-                    self.reset_vision();
-                    self.stats.content_jumps += 1;
-                    rec.note = Some(format!(
-                        "the view jumped (correlation {c:.2} with the last frame where the runway was); searching afresh"
-                    ));
-                }
-                self.vision(img, input.time_s, sample.as_ref(), &mut rec);
-                if !self.cfg.run.stills {
-                    self.glimpse = rec.bbox.and_then(|b| Glimpse::take(img, &b));
-                }
-            }
+            Some(img) => self.vision(img, input.time_s, sample.as_ref(), &mut rec),
         }
 
         if let (Source::Detect, Some(p)) = (rec.source, &self.pose) {
