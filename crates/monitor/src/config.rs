@@ -125,6 +125,13 @@ impl Config {
     /// Without `run.stills` the configuration is returned as it is.
     pub fn effective(&self, frame_width: u32) -> Config {
         let mut c = self.clone();
+        if c.detect.model == FitModel::Auto {
+            c.detect.model = if c.run.stills {
+                FitModel::Similarity
+            } else {
+                FitModel::Homography
+            };
+        }
         if c.run.stills {
             c.track.tracker = TrackerChoice::None;
             c.track.planar = false;
@@ -644,6 +651,10 @@ pub struct DetectConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FitModel {
+    /// The similarity in stills mode (`run.stills`), the homography in video
+    /// mode, where a track follows the runway out of the frame and the
+    /// similarity's closer look has been seen to report a box after it left.
+    Auto,
     /// Rotation, uniform scale and translation (4 degrees of freedom, 2
     /// points a sample). A reference cut from another view of the approach
     /// differs from the frame mostly by range, position and roll; a few true
@@ -687,7 +698,7 @@ impl Default for DetectConfig {
             predicted_search: 0.08,
             photo_min_ncc: 0.3,
             photo_min_ratio: 1.5,
-            model: FitModel::Similarity,
+            model: FitModel::Auto,
             zoom: true,
             min_runway_inliers: 5,
         }
@@ -1055,11 +1066,15 @@ mod tests {
     #[test]
     fn stills_carry_nothing_between_frames_and_search_at_full_size() {
         let video = Config::default();
-        assert_eq!(video.effective(1920), video, "video mode is left as it is");
+        let mut v = video.effective(1920);
+        assert_eq!(v.detect.model, FitModel::Homography);
+        v.detect.model = FitModel::Auto;
+        assert_eq!(v, video, "video mode is left as it is");
         let mut c = Config::default();
         c.run.stills = true;
         let e = c.effective(1920);
         assert_eq!(e.track.tracker, TrackerChoice::None);
+        assert_eq!(e.detect.model, FitModel::Similarity);
         assert!(!e.track.planar);
         assert_eq!(e.track.refine_every, 1);
         assert_eq!(e.detect.keyframe_max_chain, 0);

@@ -2422,7 +2422,8 @@ impl Monitor {
         };
         let hm = match model {
             FitModel::Similarity => find_similarity(src, dst, &params),
-            FitModel::Homography => find_homography(src, dst, &params),
+            // (Auto is resolved by `Config::effective` before a monitor runs.)
+            FitModel::Homography | FitModel::Auto => find_homography(src, dst, &params),
         }
         .map_err(|e| e.to_string())?;
         let mut inl = hm.inliers.iter().filter(|&&b| b).count();
