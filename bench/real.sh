@@ -4,7 +4,7 @@
 # scored against the truth boxes in the same call.
 #
 #   bench/real.sh DIR [--out OUTDIR] [--bin PATH] [--jobs N] [--split tune|holdout|all]
-#                 [--limit N] [--count N] [-- extra `glidepath run` flags]
+#                 [--limit N] [--count N] [--video] [-- extra `glidepath run` flags]
 #
 # DIR holds the scenario folders (real_N/ with frames/, refs/, camera.json,
 # truth.csv). Per scenario SCEN, one after the other on one thread each:
@@ -21,14 +21,16 @@
 # even positions of the scenarios in numeric order, holdout = odd ones; all by
 # default, which reports both), --limit (only the first N scenarios of the
 # split: OpenCV takes a second or more per 1920x1080 frame), --count
-# (frames on the contact sheet, 12).
+# (frames on the contact sheet, 12), --video (glidepath in its default video
+# mode, tracking between detections, instead of --stills; OpenCV still
+# detects on every frame).
 # Environment: GLIDEPATH_ARGS (split on spaces) replaces the default
 # `--stills --config OUTDIR/no-cache.toml` (no reference cache is written into DIR), for example with a --config that stands in for it on a binary
 # without the flag; the flags after `--` are added to it. PYTHON (python3).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 usage() { sed -n '\|^#   bench/real.sh|,/^#$/p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
-data=""; out=""; bin=${GLIDEPATH:-}; jobs=1; split=all; limit=""; count=12
+data=""; out=""; bin=${GLIDEPATH:-}; jobs=1; split=all; limit=""; count=12; mode=--stills
 while (( $# )); do
   [[ $1 == --@(out|bin|jobs|split|limit|count) && $# -lt 2 ]] && { echo "real.sh: $1 needs a value" >&2; usage; }
   case $1 in
@@ -38,6 +40,7 @@ while (( $# )); do
     --split) split=$2; shift 2 ;;
     --limit) limit=$2; shift 2 ;;
     --count) count=$2; shift 2 ;;
+    --video) mode=""; shift ;;
     --) shift; break ;;
     -h|--help) usage ;;
     -*) echo "real.sh: unknown option $1" >&2; usage ;;
@@ -72,7 +75,7 @@ bin=$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")
 mkdir -p "$out"
 printf '[sift]\ncache = false\n' >"$out/no-cache.toml"
 # The glidepath flags reach the workers through the environment (one per line).
-read -r -a flags <<<"${GLIDEPATH_ARGS---stills --config $out/no-cache.toml}"
+read -r -a flags <<<"${GLIDEPATH_ARGS-$mode --config $out/no-cache.toml}"
 flags+=("$@")
 RUN_FLAGS=""; (( ${#flags[@]} )) && RUN_FLAGS=$(printf '%s\n' "${flags[@]}")
 if grep -qx -- --stills <<<"$RUN_FLAGS" && ! "$bin" run --help 2>/dev/null | grep -q -- '--stills'; then

@@ -60,6 +60,7 @@ fa, fb = a[max(a)]["decision"], b[max(b)]["decision"]
 print(f"final decision: images {fa}, MP4 {fb}")
 PY
 if [ -e "$sc/truth.csv" ]; then
-  echo "--- eval, images:"; "$G" eval "$sc" --results "$out/res_frames.csv" | tail -8 || true
-  echo "--- eval, MP4:"; "$G" eval "$mp" --results "$out/res_mp4.csv" | tail -8 || true
+  table() { sed -n '/^Per scenario/,/^Vision-only/p' | sed '/^Vision-only/d;/^$/d'; }
+  echo "--- eval, images:"; "$G" eval "$sc" --results "$out/res_frames.csv" | table || true
+  echo "--- eval, MP4:"; "$G" eval "$mp" --results "$out/res_mp4.csv" | table || true
 fi

@@ -125,13 +125,6 @@ impl Config {
     /// Without `run.stills` the configuration is returned as it is.
     pub fn effective(&self, frame_width: u32) -> Config {
         let mut c = self.clone();
-        if c.detect.model == FitModel::Auto {
-            c.detect.model = if c.run.stills {
-                FitModel::Similarity
-            } else {
-                FitModel::Homography
-            };
-        }
         if c.run.stills {
             c.track.tracker = TrackerChoice::None;
             c.track.planar = false;
@@ -651,10 +644,6 @@ pub struct DetectConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FitModel {
-    /// The similarity in stills mode (`run.stills`), the homography in video
-    /// mode, where a track follows the runway out of the frame and the
-    /// similarity's closer look has been seen to report a box after it left.
-    Auto,
     /// Rotation, uniform scale and translation (4 degrees of freedom, 2
     /// points a sample). A reference cut from another view of the approach
     /// differs from the frame mostly by range, position and roll; a few true
@@ -698,7 +687,7 @@ impl Default for DetectConfig {
             predicted_search: 0.08,
             photo_min_ncc: 0.3,
             photo_min_ratio: 1.5,
-            model: FitModel::Auto,
+            model: FitModel::Similarity,
             zoom: true,
             min_runway_inliers: 5,
         }
@@ -1066,10 +1055,7 @@ mod tests {
     #[test]
     fn stills_carry_nothing_between_frames_and_search_at_full_size() {
         let video = Config::default();
-        let mut v = video.effective(1920);
-        assert_eq!(v.detect.model, FitModel::Homography);
-        v.detect.model = FitModel::Auto;
-        assert_eq!(v, video, "video mode is left as it is");
+        assert_eq!(video.effective(1920), video, "video mode is left as it is");
         let mut c = Config::default();
         c.run.stills = true;
         let e = c.effective(1920);

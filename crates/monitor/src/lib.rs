@@ -21,6 +21,7 @@ use std::path::PathBuf;
 use glidepath_io::{Decision, PoseEstimate, ResultRow, Source, TelemetryRow};
 
 pub mod config;
+mod continuity;
 pub mod decision;
 pub mod geometry;
 mod guided;

@@ -15,6 +15,7 @@ use crate::config::{
     Config, DecisionMode, DetectConfig, FitModel, GapAction, StaleAction, TelemetryMode,
     TrackerChoice,
 };
+use crate::continuity::{Glimpse, MIN_CONTINUITY};
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
@@ -63,7 +64,18 @@ pub struct MonitorStats {
     pub decode_failures: u64,
     /// Frames during a telemetry gap.
     pub telemetry_gaps: u64,
+    /// Frames whose view did not continue the last one where the runway was
+    /// (a cut, a gap, a restart): searched afresh, nothing inherited.
+    pub content_jumps: u64,
 }
+
+/// Weak similarity fits checked against the pixels per frame, the most
+/// inliers near the runway first (each check scans the whole frame).
+const WEAK_SIMILARITY_CHECKS: usize = 3;
+
+/// The box tracker starts only from a box at least this many pixels across
+/// both ways: a narrower template holds too few pixels to follow.
+const MIN_TRACK_PX: f64 = 8.0;
 
 /// A 3×3 matrix, row-major.
 type M3 = [[f64; 3]; 3];
@@ -171,6 +183,10 @@ struct Fit {
     h: M3,
     w_sign: f64,
     pose: Option<PlanePose>,
+    /// A similarity with fewer inliers near the runway than
+    /// `detect.min_runway_inliers` (at least `detect.weak_min_inliers`): no
+    /// detection, but kept for the photometric check (see [`crate::verify`]).
+    weak: bool,
 }
 
 /// A frame of this approach whose runway a detection established. When no
@@ -502,6 +518,10 @@ pub struct Monitor {
     /// Smoothed frame interval, seconds (for the time windows that must span a refinement period).
     frame_dt: Option<f64>,
     last_time: Option<f64>,
+    /// Where the runway was in the last frame that placed it, for the
+    /// continuity test (see [`crate::continuity`]); kept only in video mode
+    /// without a runway survey.
+    glimpse: Option<Glimpse>,
     stats: MonitorStats,
 }
 
@@ -615,6 +635,7 @@ impl Monitor {
             was_active: false,
             frame_dt: None,
             last_time: None,
+            glimpse: None,
             stats: MonitorStats::default(),
         })
     }
@@ -652,6 +673,7 @@ impl Monitor {
         self.pose_velocity = None;
         self.view_box = false;
         self.last_view_box = false;
+        self.glimpse = None;
     }
 
     /// Processes one frame. Never fails: problems show in the record's `note`,
@@ -800,7 +822,15 @@ impl Monitor {
                     self.camera.height
                 ));
             }
-            Some(img) => self.vision(img, input.time_s, sample.as_ref(), &mut rec),
+            Some(img) => {
+                self.vision(img, input.time_s, sample.as_ref(), &mut rec);
+                // The plane track checks itself against the ground's motion
+                // every frame; a box tracker follows whatever looks most like
+                // its template, so only its track is tested.
+                if !self.cfg.run.stills && self.plane.is_none() {
+                    self.glimpse = rec.bbox.and_then(|b| Glimpse::take(img, &b));
+                }
+            }
         }
 
         if let (Source::Detect, Some(p)) = (rec.source, &self.pose) {
@@ -1001,7 +1031,9 @@ impl Monitor {
                     }
                     let clipped = [b[0].max(0.0), b[1].max(0.0), b[2].min(w), b[3].min(h)];
                     if bbox_area(&clipped) >= self.cfg.detect.min_area_px {
-                        tracked = Some((clipped, track_confidence(o.confidence)));
+                        if !self.view_jumped(img, &clipped, rec) {
+                            tracked = Some((clipped, track_confidence(o.confidence)));
+                        }
                     } else {
                         self.tracker = None;
                         self.stats.tracker_losses += 1;
@@ -1470,6 +1502,25 @@ impl Monitor {
         }
     }
 
+    /// Whether the box tracker's new box `tracked` shows other content than
+    /// the region around the last frame's box (see [`crate::continuity`]): a
+    /// cut, a gap of seconds or a camera restart. Then nothing is inherited
+    /// and the frame is searched afresh.
+    fn view_jumped(&mut self, img: &RgbImage, tracked: &BBox, rec: &mut FrameRecord) -> bool {
+        let Some(c) = self.glimpse.take().map(|g| g.continuity(img, tracked)) else {
+            return false;
+        };
+        if c >= MIN_CONTINUITY {
+            return false;
+        }
+        self.reset_vision();
+        self.stats.content_jumps += 1;
+        rec.note = Some(format!(
+            "the view jumped (correlation {c:.2} with the last frame where the runway was); searching afresh"
+        ));
+        true
+    }
+
     /// No track: neither the plane track nor the box tracker, nor a coast.
     fn drop_track(&mut self) {
         self.plane_track = None;
@@ -1501,6 +1552,11 @@ impl Monitor {
                 self.tracker = None;
                 return;
             }
+        }
+        // A sliver of runway at the frame's side has no appearance to follow.
+        if (b[2] - b[0]).min(b[3] - b[1]) < MIN_TRACK_PX {
+            self.tracker = None;
+            return;
         }
         let Some(mut tr) = make_tracker(self.cfg.track.tracker) else {
             self.tracker = None;
@@ -1624,28 +1680,45 @@ impl Monitor {
         band: &BandPassed,
         mut weak: Vec<Detection>,
     ) -> Result<Detection, String> {
-        let geo = self
-            .plane
-            .as_ref()
-            .ok_or("weak poses need the plane model")?;
         let dc = &self.cfg.detect;
         weak.sort_by(|a, b| {
             b.inliers
                 .cmp(&a.inliers)
                 .then(a.lib_index.cmp(&b.lib_index))
         });
+        // Without a survey the weak fits are similarities, each check a scan
+        // of the whole frame: the best few are checked.
+        if self.plane.is_none() {
+            weak.truncate(WEAK_SIMILARITY_CHECKS);
+        }
         let mut why = Vec::new();
         for mut d in weak {
-            let (Some(pose), Some(Some(map))) = (d.pose, geo.planes.get(d.lib_index)) else {
-                continue;
-            };
-            let to_reference = |x: f64, y: f64| {
-                let (g, _) = pose.back_project(geo.normalised([x, y])?)?;
-                map.to_pixel(&geo.lens, g).map(|q| (q[0], q[1]))
-            };
             let r = &self.lib.references[d.lib_index];
             let name = format!("reference {} ({} inliers)", r.index, d.inliers);
-            let sup = crate::verify::support(band, &r.image, to_reference, d.bbox, POSE_SLACK_PX);
+            let sup = match &self.plane {
+                Some(geo) => {
+                    let (Some(pose), Some(Some(map))) = (d.pose, geo.planes.get(d.lib_index))
+                    else {
+                        continue;
+                    };
+                    let to_reference = |x: f64, y: f64| {
+                        let (g, _) = pose.back_project(geo.normalised([x, y])?)?;
+                        map.to_pixel(&geo.lens, g).map(|q| (q[0], q[1]))
+                    };
+                    crate::verify::support(band, &r.image, to_reference, d.bbox, POSE_SLACK_PX)
+                }
+                None => {
+                    let Some(back) = inverse(&d.h) else {
+                        continue;
+                    };
+                    let to_reference = |x: f64, y: f64| {
+                        apply_homography(&back, [x, y])
+                            .filter(|(_, wv)| *wv > 0.0)
+                            .map(|(q, _)| (q[0], q[1]))
+                    };
+                    crate::verify::support(band, &r.image, to_reference, d.bbox, POSE_SLACK_PX)
+                }
+            };
             match sup {
                 Some(s)
                     if s.at_pose >= dc.photo_min_ncc
@@ -1970,7 +2043,11 @@ impl Monitor {
         let every = self.plane.is_none() && dc.model == FitModel::Similarity;
         let tries = if every { scored.len() } else { 2 };
         let floor = if every {
-            dc.min_runway_inliers
+            // Fewer may still make a weak fit for the pixels to judge.
+            match dc.weak_min_inliers {
+                0 => dc.min_runway_inliers,
+                weak => dc.min_runway_inliers.min(weak),
+            }
         } else {
             dc.min_matches
         };
@@ -2028,10 +2105,15 @@ impl Monitor {
                 let Some(region) = self.zoom_region(li, &m, w, h) else {
                     continue;
                 };
-                if let Ok(d) = self.detect_sift(img, Some(region), sample, false, None) {
-                    if closer.as_ref().is_none_or(|c| d.inliers > c.inliers) {
-                        closer = Some(d);
+                match self.detect_sift(img, Some(region), sample, false, None) {
+                    Ok(d) => {
+                        if closer.as_ref().is_none_or(|c| d.inliers > c.inliers) {
+                            closer = Some(d);
+                        }
                     }
+                    // Its weak fits go to the photometric check with the frame's.
+                    Err((_, Some(u))) => weak.extend(u.weak),
+                    Err(_) => {}
                 }
             }
             if let Some(d) = closer {
@@ -2422,11 +2504,11 @@ impl Monitor {
         };
         let hm = match model {
             FitModel::Similarity => find_similarity(src, dst, &params),
-            // (Auto is resolved by `Config::effective` before a monitor runs.)
-            FitModel::Homography | FitModel::Auto => find_homography(src, dst, &params),
+            FitModel::Homography => find_homography(src, dst, &params),
         }
         .map_err(|e| e.to_string())?;
         let mut inl = hm.inliers.iter().filter(|&&b| b).count();
+        let mut weak = false;
         let ratio_ok = |inl: usize| {
             if (inl as f64) < dc.min_inlier_ratio * src.len() as f64 {
                 return Err(format!("{inl} of {} matches are inliers", src.len()));
@@ -2438,7 +2520,10 @@ impl Monitor {
             check_roll(&hm.h)?;
             // What places the runway is what lies near it (see `runway_support`).
             let near = runway_support(src, &hm.inliers, corners, pre.map(|p| p.0));
-            if near < dc.min_runway_inliers {
+            // Too few to stand alone, enough for the pixels to judge.
+            weak = near < dc.min_runway_inliers;
+            let checkable = dc.weak_min_inliers > 0 && near >= dc.weak_min_inliers && pre.is_none();
+            if weak && !checkable {
                 return Err(format!(
                     "{near} inliers near the runway (< {}), {inl} in all",
                     dc.min_runway_inliers
@@ -2537,6 +2622,7 @@ impl Monitor {
             h: total,
             w_sign: total_sign,
             pose: None,
+            weak,
         })
     }
 
@@ -2653,6 +2739,14 @@ impl Monitor {
                 self.fit_polygon(&src, &dst, &corners, has_corners, pre, factor, w, h, sample)?
             }
         };
+        if fit.weak {
+            let why = format!(
+                "{} inliers near the runway (< {}): left to the pixels",
+                fit.inliers, self.cfg.detect.min_runway_inliers
+            );
+            *weak = Some(detection(fit, matches.len()));
+            return Err(why);
+        }
         Ok(detection(fit, matches.len()))
     }
 
@@ -2821,6 +2915,7 @@ impl Monitor {
             h: compose(&k, &hn),
             w_sign: 1.0,
             pose: Some(pose),
+            weak: false,
         })
     }
 

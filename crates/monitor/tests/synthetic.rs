@@ -402,3 +402,81 @@ fn a_track_left_behind_by_a_jump_gives_way_to_two_agreeing_detections() {
         "found again only at frame {k} (the track's age limit is {max_age_frames} frames)"
     );
 }
+
+#[test]
+fn a_cut_to_another_scene_drops_the_track_at_once() {
+    // Ten frames of a tracked runway, then the video cuts to another view of
+    // the ground with no runway in it (a camera restart, a splice). The box
+    // tracker would hand on its last box; the view-continuity test must see
+    // the jump on the first frame after it, and nothing may be reported.
+    let mut cfg = Config::default();
+    cfg.track.planar = false;
+    let r = reference();
+    let lib = library(&r, &cfg);
+    let mut m = Monitor::new(cfg, lib, camera(), None).unwrap();
+    let (bg, other) = (background(7), background(23));
+    for i in 0..14u64 {
+        let frame = if i < 10 {
+            compose(&bg, &r, 0.9, W as f64 / 2.0, H as f64 / 2.0 + 10.0, 0.2).0
+        } else {
+            ground(&other, 0.0)
+        };
+        let rec = m.step(FrameInput {
+            index: i,
+            time_s: i as f64 / 10.0,
+            image: Some(&frame),
+            telemetry: None,
+        });
+        if i == 9 {
+            assert_eq!(rec.source, Source::Track, "tracked before the cut");
+            assert!(rec.bbox.is_some());
+        }
+        if i >= 10 {
+            assert!(
+                rec.bbox.is_none(),
+                "frame {i}: {:?} carried across the cut ({:?})",
+                rec.bbox,
+                rec.note
+            );
+        }
+        if i == 10 {
+            assert_eq!(m.stats().content_jumps, 1, "{:?}", rec.note);
+        }
+    }
+}
+
+#[test]
+fn fits_too_weak_to_stand_alone_are_left_to_the_pixels() {
+    // No similarity fit may stand alone here (`min_runway_inliers` out of
+    // reach): each is only kept for the photometric check, which must confirm
+    // the true runway, find nothing on a frame without one, and give nothing
+    // when switched off.
+    let mut cfg = Config::default();
+    cfg.run.stills = true;
+    cfg.detect.min_runway_inliers = 100_000;
+    let r = reference();
+    let bg = background(7);
+    let (frame, truth) = compose(&bg, &r, 0.9, W as f64 / 2.0, H as f64 / 2.0 + 10.0, 0.0);
+    let run = |cfg: &Config, img: &RgbImage| {
+        let lib = library(&r, cfg);
+        let mut m = Monitor::new(cfg.clone(), lib, camera(), None).unwrap();
+        m.step(FrameInput {
+            index: 0,
+            time_s: 0.0,
+            image: Some(img),
+            telemetry: None,
+        })
+    };
+    let rec = run(&cfg, &frame);
+    assert!(
+        rec.bbox.is_some_and(|b| iou(&b, &truth) >= 0.5),
+        "{:?} against {truth:?} ({:?})",
+        rec.bbox,
+        rec.note
+    );
+    let empty = run(&cfg, &ground(&bg, 0.0));
+    assert!(empty.bbox.is_none(), "{:?} ({:?})", empty.bbox, empty.note);
+    cfg.detect.weak_min_inliers = 0;
+    let off = run(&cfg, &frame);
+    assert!(off.bbox.is_none(), "{:?} ({:?})", off.bbox, off.note);
+}
