@@ -22,8 +22,11 @@ use crate::geometry::BBox;
 pub(crate) const CELLS: usize = 24;
 /// Largest shift searched, cells (a quarter of the box's width).
 const MAX_SHIFT: isize = 2;
-/// Below this correlation the frame is a new scene.
-pub(crate) const MIN_CONTINUITY: f64 = 0.5;
+/// Below this correlation the view has jumped. From one video frame to the
+/// next, cell means a twelfth of the box across barely change where the
+/// tracker followed the runway; chosen on half of the real-cockpit stills
+/// (0.5, 0.8 and 0.9 tried) and checked on the other half.
+pub(crate) const MIN_CONTINUITY: f64 = 0.9;
 /// Fewest cells, in both regions, that a correlation is computed over (a
 /// quarter of the grid: a box mostly off the frame says nothing).
 const MIN_PAIRS: usize = CELLS * CELLS / 4;
