@@ -73,8 +73,9 @@ pub struct MonitorStats {
 /// inliers near the runway first (each check scans the whole frame).
 const WEAK_SIMILARITY_CHECKS: usize = 3;
 
-/// The box tracker starts only from a box at least this many pixels across
-/// both ways: a narrower template holds too few pixels to follow.
+/// Without a runway survey the box tracker starts only from a box at least
+/// this many pixels across both ways: a narrower template holds too few
+/// pixels to follow.
 const MIN_TRACK_PX: f64 = 8.0;
 
 /// A 3×3 matrix, row-major.
@@ -1553,8 +1554,9 @@ impl Monitor {
                 return;
             }
         }
-        // A sliver of runway at the frame's side has no appearance to follow.
-        if (b[2] - b[0]).min(b[3] - b[1]) < MIN_TRACK_PX {
+        // A sliver of runway at the frame's side has no appearance to follow
+        // (with a survey the coast on the plane's motion carries it out).
+        if self.plane.is_none() && (b[2] - b[0]).min(b[3] - b[1]) < MIN_TRACK_PX {
             self.tracker = None;
             return;
         }
