@@ -9,6 +9,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::MonitorError;
 
+/// The frame width `sift.max_frame_features` is stated for: a frame searched
+/// wider gets the budget grown with the area (see [`Config::effective`]).
+pub const BUDGET_WIDTH_PX: u32 = 1280;
+
 /// The whole monitor configuration (`glidepath.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -118,11 +122,12 @@ impl Config {
         Ok(cfg)
     }
 
-    /// The settings `run.stills` stands for: every frame searched whole, at
-    /// full size (`detect.max_frame_width` at least `frame_width`, the
-    /// keypoint budget grown with the area), with no
+    /// The configuration a monitor on frames `frame_width` pixels wide runs
+    /// with. A frame searched wider than [`BUDGET_WIDTH_PX`] gets the keypoint
+    /// budget (`sift.max_frame_features`) grown with the area, the same
+    /// density. `run.stills` stands for: every frame searched whole at full
+    /// size (`detect.max_frame_width` at least `frame_width`), with no
     /// tracker, plane track, keyframe or pooling, and detection on every frame.
-    /// Without `run.stills` the configuration is returned as it is.
     pub fn effective(&self, frame_width: u32) -> Config {
         let mut c = self.clone();
         if c.run.stills {
@@ -132,13 +137,15 @@ impl Config {
             c.detect.keyframe_max_chain = 0;
             c.detect.pool_frames = 0;
             c.detect.roi_margin = 0.0;
-            // The same keypoint density as a frame downscaled to max_frame_width.
-            let wider = frame_width as f64 / c.detect.max_frame_width.max(1) as f64;
-            if wider > 1.0 {
-                let budget = c.sift.max_frame_features as f64 * wider * wider;
-                c.sift.max_frame_features = budget.round() as usize;
-                c.detect.max_frame_width = frame_width;
-            }
+            c.detect.max_frame_width = c.detect.max_frame_width.max(frame_width);
+        }
+        // The width SIFT sees: the frame downscaled by a whole factor to at
+        // most max_frame_width (as the monitor does).
+        let factor = frame_width.div_ceil(c.detect.max_frame_width.max(1)).max(1);
+        let wider = (frame_width / factor) as f64 / BUDGET_WIDTH_PX as f64;
+        if wider > 1.0 {
+            let budget = c.sift.max_frame_features as f64 * wider * wider;
+            c.sift.max_frame_features = budget.round() as usize;
         }
         c
     }
@@ -527,7 +534,9 @@ pub struct DetectConfig {
     /// While the track is good, run SIFT only in the predicted box grown by this
     /// fraction of its size on every side (0 disables the region of interest).
     pub roi_margin: f64,
-    /// Frames wider than this are downscaled before SIFT (the homography is scaled back).
+    /// Frames wider than this are downscaled by a whole factor before SIFT
+    /// (the homography is scaled back). 1920: a full-HD frame is searched
+    /// whole, since halving it loses the distant runway.
     pub max_frame_width: u32,
     /// A region of interest larger than this on its longer side is downscaled before SIFT.
     pub max_roi_px: u32,
@@ -666,7 +675,7 @@ impl Default for DetectConfig {
             ransac_threshold_px: 3.0,
             ransac_iters: 2000,
             roi_margin: 0.75,
-            max_frame_width: 1280,
+            max_frame_width: 1920,
             max_roi_px: 640,
             min_area_px: 40.0,
             size_tolerance: 4.0,
@@ -1055,7 +1064,18 @@ mod tests {
     #[test]
     fn stills_carry_nothing_between_frames_and_search_at_full_size() {
         let video = Config::default();
-        assert_eq!(video.effective(1920), video, "video mode is left as it is");
+        assert_eq!(
+            video.effective(1280),
+            video,
+            "video mode at 1280 px is left as it is"
+        );
+        // Video mode searches a full-HD frame whole, at the same keypoint
+        // density as a 1280 px one; a 4K frame is halved to 1920 px first.
+        let hd = video.effective(1920);
+        assert_eq!(hd.sift.max_frame_features, 3375);
+        assert_eq!(hd.track, video.track);
+        assert_eq!(video.effective(3840).sift.max_frame_features, 3375);
+        assert_eq!(video.effective(2560).sift.max_frame_features, 1500);
         let mut c = Config::default();
         c.run.stills = true;
         let e = c.effective(1920);
@@ -1069,6 +1089,8 @@ mod tests {
         assert_eq!(e.detect.max_frame_width, 1920);
         // 1920 px against 1280: 2.25 times the area, the same keypoint density.
         assert_eq!(e.sift.max_frame_features, 3375);
+        // A 4K still is searched whole: four times the 1920 px budget.
+        assert_eq!(c.effective(3840).sift.max_frame_features, 13500);
         // A frame narrower than max_frame_width keeps the budget.
         assert_eq!(c.effective(640).sift.max_frame_features, 1500);
         assert!(
