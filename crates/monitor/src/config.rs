@@ -252,6 +252,11 @@ impl Config {
             "must be >= 1",
         )?;
         check(
+            (0.0..1.0).contains(&d.search_min_ncc),
+            "detect.search_min_ncc",
+            "must be in [0, 1)",
+        )?;
+        check(
             (0.0..=2.0).contains(&d.lamp_height_m),
             "detect.lamp_height_m",
             "must be between 0 and 2",
@@ -628,6 +633,13 @@ pub struct DetectConfig {
     pub photo_min_ncc: f64,
     /// How many times its best correlation elsewhere in the frame that must be.
     pub photo_min_ratio: f64,
+    /// Without a runway survey, when everything else finds nothing on a
+    /// full-frame search for a runway not yet found: each reference's runway
+    /// and its surroundings are correlated with the whole frame at 0.5-2x
+    /// their scale (band-passed, normalised, by FFT). The best placement
+    /// places the runway when it correlates at least this well and 1.1 times
+    /// better than the same template anywhere else (0 disables).
+    pub search_min_ncc: f64,
     /// The map fitted from a reference (or the keyframe) to the frame when
     /// the runway is not surveyed (no runway.json, or `plane_pose` off). With
     /// the plane model, what it cannot fit keeps the free homography.
@@ -696,6 +708,7 @@ impl Default for DetectConfig {
             predicted_search: 0.08,
             photo_min_ncc: 0.3,
             photo_min_ratio: 1.5,
+            search_min_ncc: 0.8,
             model: FitModel::Similarity,
             zoom: true,
             min_runway_inliers: 5,
@@ -990,6 +1003,8 @@ mod tests {
                 ("predicted_search = 0.6", "detect.predicted_search"),
                 ("photo_min_ncc = 1.0", "detect.photo_min_ncc"),
                 ("photo_min_ratio = 0.5", "detect.photo_min_ratio"),
+                ("search_min_ncc = 1.0", "detect.search_min_ncc"),
+                ("search_min_ncc = -0.1", "detect.search_min_ncc"),
             ],
         );
     }

@@ -32,6 +32,7 @@ mod plane;
 mod plane_track;
 mod pose;
 mod raster;
+mod search;
 mod verify;
 
 pub use config::{

@@ -19,7 +19,7 @@ use crate::continuity::{Glimpse, MIN_CONTINUITY};
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
-    near_edge_px, visible_area, visible_bbox, BBox, Quad, Reject,
+    near_edge_px, quad_bbox, visible_area, visible_bbox, BBox, Quad, Reject,
 };
 use crate::guided::{guided_matches, FrameGrid, GuideFrame, GuideSource, Radii};
 use crate::library::{Reference, ReferenceLibrary};
@@ -28,7 +28,10 @@ use crate::plane::{dlt, fit_plane_pose, polish, Ground, PlaneFit, PlanePose, Pla
 use crate::plane_track::{plane_confidence, PlaneTrack};
 use crate::pose::PoseEstimator;
 use crate::raster::{downscale_rgb, gray_crop};
-use crate::verify::{BandPassed, Support, POSE_SLACK_PX};
+use crate::search::{
+    search, SearchReference, Templates, AGREE_MIN_IOU, AGREE_MIN_NCC, MIN_RATIO as SEARCH_MIN_RATIO,
+};
+use crate::verify::{BandPassed, Confirmed, Support, POSE_SLACK_PX};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
 
 /// A clipped outline is rejected when every runway corner is at least this far
@@ -139,7 +142,7 @@ struct Detection {
     /// tracker started on a runway a few pixels across, often partly out of
     /// the frame, follows the background), so the next frame is searched
     /// whole again.
-    verified: Option<Support>,
+    verified: Option<(Support, Confirmed)>,
 }
 
 /// A runway leaving the frame through a side takes the plane track's corners
@@ -523,6 +526,9 @@ pub struct Monitor {
     /// continuity test (see [`crate::continuity`]); kept only in video mode
     /// without a runway survey.
     glimpse: Option<Glimpse>,
+    /// The references cut and scaled for the picture search (see
+    /// [`crate::search`]), made at its first use for the frame's size.
+    search: Option<Templates>,
     stats: MonitorStats,
 }
 
@@ -637,6 +643,7 @@ impl Monitor {
             frame_dt: None,
             last_time: None,
             glimpse: None,
+            search: None,
             stats: MonitorStats::default(),
         })
     }
@@ -1354,18 +1361,8 @@ impl Monitor {
                         } else if rec.note.is_none() {
                             rec.note = Some("runway found from its lights".into());
                         }
-                        if let Some(s) = d.verified {
-                            rec.note.get_or_insert(if d.pose.is_some() {
-                                format!(
-                                    "runway found by a weak pose the pixels confirm ({} inliers, correlation {:.2} against {:.2} elsewhere)",
-                                    d.inliers, s.at_pose, s.elsewhere
-                                )
-                            } else {
-                                format!(
-                                    "runway found where the view the telemetry predicts correlates (moved {}, {} px; correlation {:.2} against {:.2} elsewhere)",
-                                    s.offset.0, s.offset.1, s.at_pose, s.elsewhere
-                                )
-                            });
+                        if let Some((s, how)) = d.verified {
+                            rec.note.get_or_insert(confirmed_note(how, &d, &s));
                         }
                         if d.pooled_frames > 1 {
                             rec.note.get_or_insert(format!(
@@ -1666,6 +1663,17 @@ impl Monitor {
             }
             result => result,
         };
+        // Without a survey: the references' pictures searched for in the
+        // whole frame (see [`crate::search`]).
+        let result = match result {
+            Err(why)
+                if acquiring && self.plane.is_none() && self.cfg.detect.search_min_ncc > 0.0 =>
+            {
+                self.detect_searched(img)
+                    .map_err(|e| format!("{why}; picture search: {e}"))
+            }
+            result => result,
+        };
         // A detection the pixels confirmed is weak evidence: the pool keeps
         // gathering matches until one stands on its own.
         if result.as_ref().is_ok_and(|d| d.verified.is_none()) {
@@ -1726,7 +1734,7 @@ impl Monitor {
                     if s.at_pose >= dc.photo_min_ncc
                         && s.at_pose >= dc.photo_min_ratio * s.elsewhere =>
                 {
-                    d.verified = Some(s);
+                    d.verified = Some((s, Confirmed::WeakFit));
                     return Ok(d);
                 }
                 Some(s) => why.push(format!(
@@ -1737,6 +1745,72 @@ impl Monitor {
             }
         }
         Err(format!("weak poses: {}", why.join(", ")))
+    }
+
+    /// The runway placed by the best correlation of a reference's picture
+    /// with the whole frame (see [`crate::search`]), when it stands out.
+    fn detect_searched(&mut self, img: &RgbImage) -> Result<Detection, String> {
+        let (w, h) = img.dimensions();
+        if !self.search.as_ref().is_some_and(|t| t.fit(w, h)) {
+            let refs: Vec<SearchReference<'_>> = self
+                .lib
+                .references
+                .iter()
+                .map(|r| SearchReference {
+                    image: &r.image,
+                    runway: quad_bbox(&r.corners),
+                })
+                .collect();
+            self.search = Some(Templates::new(&refs, w, h));
+        }
+        let templates = self.search.as_ref().ok_or("no templates")?;
+        let placed = search(img, templates);
+        let p = *placed.first().ok_or("no reference fits the frame")?;
+        let r = &self.lib.references[p.reference];
+        let min = self.cfg.detect.search_min_ncc;
+        let agree = placed[1..]
+            .iter()
+            .filter(|q| q.score >= AGREE_MIN_NCC && iou(&q.bbox, &p.bbox) >= AGREE_MIN_IOU)
+            .count();
+        if p.score < min || p.score < SEARCH_MIN_RATIO * p.elsewhere || agree == 0 {
+            return Err(format!(
+                "best: reference {}, correlation {:.2}, {:.2} elsewhere, {agree} other references agree",
+                r.index, p.score, p.elsewhere
+            ));
+        }
+        let corners = r
+            .corners
+            .map(|c| apply_homography(&p.map, c).map_or([f64::NAN; 2], |(q, _)| q));
+        let (fw, fh) = (w as f64, h as f64);
+        let bbox = visible_bbox(&corners, fw, fh)
+            .filter(|_| visible_area(&corners, fw, fh) >= self.cfg.detect.min_area_px)
+            .ok_or("the runway it places is not in view")?;
+        Ok(Detection {
+            corners: Some(corners),
+            bbox,
+            lib_index: p.reference,
+            reference: Some(r.index),
+            inliers: 0,
+            strength: 0,
+            matches: 0,
+            chain: 0,
+            h: p.map,
+            w_sign: 1.0,
+            pose: None,
+            frame_features: None,
+            lights: false,
+            confirm_only: false,
+            pooled_frames: 1,
+            verified: Some((
+                Support {
+                    at_pose: p.score,
+                    elsewhere: p.elsewhere,
+                    placements: p.placements,
+                    offset: (0, 0),
+                },
+                Confirmed::PictureSearch,
+            )),
+        })
     }
 
     /// The view the telemetry predicts, searched for in the frame (see
@@ -1836,7 +1910,7 @@ impl Monitor {
                         lights: false,
                         confirm_only: false,
                         pooled_frames: 1,
-                        verified: Some(sp),
+                        verified: Some((sp, Confirmed::PredictedView)),
                     });
                 }
                 Some(sp) => why.push(format!(
@@ -3199,6 +3273,29 @@ fn telemetry_pose(camera: &Camera, runway: &Runway, s: &TelemetrySample) -> Opti
     let rot = body_to_camera(camera) * attitude(s)?.transpose() * to_ned;
     let t = -(rot * nalgebra::Vector3::new(c[0], c[1], c[2]));
     (rot.iter().chain(t.iter()).all(|v| v.is_finite())).then_some(PlanePose { rot, t })
+}
+
+/// The log's note for a detection the pixels confirmed.
+fn confirmed_note(how: Confirmed, d: &Detection, s: &Support) -> String {
+    match how {
+        Confirmed::WeakFit => format!(
+            "runway found by a weak {} the pixels confirm ({} inliers, correlation {:.2} against {:.2} elsewhere)",
+            if d.pose.is_some() { "pose" } else { "fit" },
+            d.inliers,
+            s.at_pose,
+            s.elsewhere
+        ),
+        Confirmed::PredictedView => format!(
+            "runway found where the view the telemetry predicts correlates (moved {}, {} px; correlation {:.2} against {:.2} elsewhere)",
+            s.offset.0, s.offset.1, s.at_pose, s.elsewhere
+        ),
+        Confirmed::PictureSearch => format!(
+            "runway found by the picture search (reference {}, correlation {:.2} against {:.2} elsewhere)",
+            d.reference.map_or(-1, |r| r as i64),
+            s.at_pose,
+            s.elsewhere
+        ),
+    }
 }
 
 /// The frame's grey image band-passed for the photometric checks.

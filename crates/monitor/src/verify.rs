@@ -21,8 +21,8 @@ use image::GrayImage;
 /// `FINE_SIGMA` (pixel noise and JPEG blocks out) minus their blur by
 /// `BAND_SIGMA` (sky and haze gradients out). The correlation peak is then a
 /// few pixels wide, which the 3 px placement grids cannot miss.
-const FINE_SIGMA: f32 = 1.0;
-const BAND_SIGMA: f32 = 3.0;
+pub(crate) const FINE_SIGMA: f32 = 1.0;
+pub(crate) const BAND_SIGMA: f32 = 3.0;
 /// The pose may be this many pixels off: the best correlation within this
 /// shift counts as the pose's.
 pub(crate) const POSE_SLACK_PX: i64 = 2;
@@ -73,6 +73,18 @@ impl BandPassed {
             data,
         }
     }
+}
+
+/// What a detection the pixels confirmed came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Confirmed {
+    /// A fit or pose with too few inliers to stand alone.
+    WeakFit,
+    /// The view the telemetry predicts.
+    PredictedView,
+    /// A reference's picture searched for in the whole frame (see
+    /// [`crate::search`]).
+    PictureSearch,
 }
 
 /// What the check found.
@@ -277,7 +289,7 @@ fn bilinear(img: &GrayImage, u: f64, v: f64) -> f32 {
 
 /// Gaussian blur of a whole image, normalised at the borders by the kernel's
 /// weight inside the image (per column times per row).
-fn blur(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+pub(crate) fn blur(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
     let (k, r) = kernel(sigma);
     let mut out = separable(data, w, h, &k, r);
     let inside = |n: usize| -> Vec<f32> {
@@ -303,7 +315,7 @@ fn blur(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
 /// Gaussian blur by normalised convolution: the blur of `data · mask` over the
 /// blur of `mask`, so that pixels outside the mask do not darken their
 /// neighbours (0 where the mask's blur is 0).
-fn masked_blur(data: &[f32], mask: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+pub(crate) fn masked_blur(data: &[f32], mask: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
     let (k, r) = kernel(sigma);
     let weighted: Vec<f32> = data.iter().zip(mask).map(|(d, m)| d * m).collect();
     let num = separable(&weighted, w, h, &k, r);

@@ -9,7 +9,7 @@ use rustfft::{Fft, FftPlanner};
 use std::sync::Arc;
 
 /// A 2-D FFT of a fixed size.
-pub(crate) struct Fft2 {
+pub struct Fft2 {
     /// Width (columns).
     pub w: usize,
     /// Height (rows).
@@ -54,50 +54,51 @@ impl Fft2 {
         self.w * self.h
     }
 
-    fn run(&mut self, data: &mut [Complex32], forward: bool) {
+    /// Whether the transform has no elements (a zero width or height).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The 2-D transform: the first `rows` rows (the others are zero and
+    /// stay so under the row pass), then every column.
+    fn run(&mut self, data: &mut [Complex32], forward: bool, rows: usize) {
         let (w, h) = (self.w, self.h);
         let (r, c) = if forward {
             (&self.row_f, &self.col_f)
         } else {
             (&self.row_i, &self.col_i)
         };
-        r.process_with_scratch(data, &mut self.scratch);
-        for y in 0..h {
-            for x in 0..w {
-                self.tbuf[x * h + y] = data[y * w + x];
-            }
-        }
+        let rows = rows.min(h);
+        r.process_with_scratch(&mut data[..rows * w], &mut self.scratch);
+        transpose(data, &mut self.tbuf, w, h);
         c.process_with_scratch(&mut self.tbuf, &mut self.scratch);
-        for x in 0..w {
-            for y in 0..h {
-                data[y * w + x] = self.tbuf[x * h + y];
-            }
-        }
+        transpose(&self.tbuf, data, h, w);
     }
 
     /// In-place forward transform (unnormalised).
     pub fn forward(&mut self, data: &mut [Complex32]) {
-        self.run(data, true);
+        self.run(data, true, self.h);
     }
 
     /// In-place inverse transform, normalised by 1/N.
     pub fn inverse(&mut self, data: &mut [Complex32]) {
-        self.run(data, false);
+        self.run(data, false, self.h);
         let s = 1.0 / self.len() as f32;
         for v in data.iter_mut() {
             *v *= s;
         }
     }
 
-    #[inline]
-    fn neg_index(&self, i: usize) -> usize {
-        let (w, h) = (self.w, self.h);
-        let (y, x) = (i / w, i % w);
-        ((h - y) % h) * w + (w - x) % w
-    }
-
     /// Forward transforms of real channels `inp[k]` into `out[k]`, two per complex transform.
     pub fn forward_real_many(&mut self, inp: &[Vec<f32>], out: &mut [Vec<Complex32>]) {
+        self.forward_real_rows(inp, out, self.h);
+    }
+
+    /// [`Fft2::forward_real_many`] for channels that are zero below their
+    /// first `rows` rows (a small patch in a large transform), which skips
+    /// the row transforms of the zero rows.
+    pub fn forward_real_rows(&mut self, inp: &[Vec<f32>], out: &mut [Vec<Complex32>], rows: usize) {
+        let (w, h) = (self.w, self.h);
         let n = self.len();
         let mut pack = std::mem::take(&mut self.pack);
         let mut k = 0;
@@ -106,25 +107,116 @@ impl Fft2 {
                 for i in 0..n {
                     pack[i] = Complex32::new(inp[k][i], inp[k + 1][i]);
                 }
-                self.forward(&mut pack);
+                self.run(&mut pack, true, rows);
                 let (lo, hi) = out.split_at_mut(k + 1);
                 let (oa, ob) = (&mut lo[k], &mut hi[0]);
-                for i in 0..n {
-                    let z = pack[i];
-                    let zc = pack[self.neg_index(i)].conj();
-                    oa[i] = (z + zc) * 0.5;
-                    let d = z - zc;
-                    // (z - conj(z[-k])) / (2i)
-                    ob[i] = Complex32::new(d.im * 0.5, -d.re * 0.5);
+                for y in 0..h {
+                    let ny = (h - y) % h;
+                    for x in 0..w {
+                        let i = y * w + x;
+                        let z = pack[i];
+                        let zc = pack[ny * w + (w - x) % w].conj();
+                        oa[i] = (z + zc) * 0.5;
+                        let d = z - zc;
+                        // (z - conj(z[-k])) / (2i)
+                        ob[i] = Complex32::new(d.im * 0.5, -d.re * 0.5);
+                    }
                 }
                 k += 2;
             } else {
                 for i in 0..n {
                     out[k][i] = Complex32::new(inp[k][i], 0.0);
                 }
-                self.forward(&mut out[k]);
+                self.run(&mut out[k], true, rows);
                 k += 1;
             }
+        }
+        self.pack = pack;
+    }
+
+    /// [`Fft2::forward_real_rows`] leaving each spectrum transposed (bin
+    /// (u, v) at `u * h + v`), which saves the transform's last transpose.
+    /// Spectra in this layout multiply as usual and go back with
+    /// [`Fft2::inverse_real_many_t`].
+    pub fn forward_real_rows_t(
+        &mut self,
+        inp: &[Vec<f32>],
+        out: &mut [Vec<Complex32>],
+        rows: usize,
+    ) {
+        let (w, h) = (self.w, self.h);
+        let n = self.len();
+        let mut pack = std::mem::take(&mut self.pack);
+        let mut k = 0;
+        while k < inp.len() {
+            let b = inp.get(k + 1);
+            for i in 0..n {
+                pack[i] = Complex32::new(inp[k][i], b.map_or(0.0, |b| b[i]));
+            }
+            let rows = rows.min(h);
+            self.row_f
+                .process_with_scratch(&mut pack[..rows * w], &mut self.scratch);
+            transpose(&pack, &mut self.tbuf, w, h);
+            self.col_f
+                .process_with_scratch(&mut self.tbuf, &mut self.scratch);
+            let (lo, hi) = out.split_at_mut(k + 1);
+            let oa = &mut lo[k];
+            match hi.first_mut().filter(|_| b.is_some()) {
+                Some(ob) => {
+                    for x in 0..w {
+                        let nx = (w - x) % w;
+                        for y in 0..h {
+                            let i = x * h + y;
+                            let z = self.tbuf[i];
+                            let zc = self.tbuf[nx * h + (h - y) % h].conj();
+                            oa[i] = (z + zc) * 0.5;
+                            let d = z - zc;
+                            ob[i] = Complex32::new(d.im * 0.5, -d.re * 0.5);
+                        }
+                    }
+                    k += 2;
+                }
+                None => {
+                    oa.copy_from_slice(&self.tbuf);
+                    k += 1;
+                }
+            }
+        }
+        self.pack = pack;
+    }
+
+    /// Inverse transforms of spectra of real signals in the transposed layout
+    /// of [`Fft2::forward_real_rows_t`], keeping the real results (row-major).
+    pub fn inverse_real_many_t(&mut self, inp: &[Vec<Complex32>], out: &mut [Vec<f32>]) {
+        let (w, h) = (self.w, self.h);
+        let n = self.len();
+        let s = 1.0 / n as f32;
+        let mut pack = std::mem::take(&mut self.pack);
+        let mut k = 0;
+        while k < inp.len() {
+            let b = inp.get(k + 1);
+            for i in 0..n {
+                let a = inp[k][i];
+                pack[i] = match b {
+                    // a + i b
+                    Some(b) => Complex32::new(a.re - b[i].im, a.im + b[i].re),
+                    None => a,
+                };
+            }
+            self.col_i
+                .process_with_scratch(&mut pack, &mut self.scratch);
+            transpose(&pack, &mut self.tbuf, h, w);
+            self.row_i
+                .process_with_scratch(&mut self.tbuf, &mut self.scratch);
+            for i in 0..n {
+                out[k][i] = self.tbuf[i].re * s;
+            }
+            if b.is_some() {
+                for i in 0..n {
+                    out[k + 1][i] = self.tbuf[i].im * s;
+                }
+            }
+            k += if b.is_some() { 2 } else { 1 };
         }
         self.pack = pack;
     }
@@ -161,6 +253,21 @@ impl Fft2 {
     }
 }
 
+/// `src` (`w` wide, `h` high, row-major) transposed into `dst` (`h` wide),
+/// in tiles that stay in cache.
+fn transpose(src: &[Complex32], dst: &mut [Complex32], w: usize, h: usize) {
+    const TILE: usize = 32;
+    for y0 in (0..h).step_by(TILE) {
+        for x0 in (0..w).step_by(TILE) {
+            for y in y0..(y0 + TILE).min(h) {
+                for x in x0..(x0 + TILE).min(w) {
+                    dst[x * h + y] = src[y * w + x];
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -184,6 +291,70 @@ mod tests {
         }
         let mut back = vec![vec![0.0f32; w * h]; 3];
         f.inverse_real_many(&out, &mut back);
+        for k in 0..3 {
+            for i in 0..w * h {
+                assert!((back[k][i] - inp[k][i]).abs() < 1e-3);
+            }
+        }
+    }
+
+    #[test]
+    fn a_patch_transformed_by_its_rows_matches_the_full_transform() {
+        let (w, h, rows) = (12, 10, 3);
+        let mut f = Fft2::new(w, h);
+        let patch = |seed: usize| -> Vec<f32> {
+            (0..w * h)
+                .map(|i| {
+                    if i / w < rows {
+                        ((i * seed) % 13) as f32 - 6.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        };
+        let inp = vec![patch(5), patch(7)];
+        let zero = Complex32::new(0.0, 0.0);
+        let mut full = vec![vec![zero; w * h]; 2];
+        let mut part = vec![vec![zero; w * h]; 2];
+        f.forward_real_many(&inp, &mut full);
+        f.forward_real_rows(&inp, &mut part, rows);
+        for k in 0..2 {
+            for i in 0..w * h {
+                assert!(
+                    (full[k][i] - part[k][i]).norm() < 1e-4,
+                    "channel {k} bin {i}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn transposed_spectra_go_back_to_the_same_signals() {
+        let (w, h) = (9, 6);
+        let mut f = Fft2::new(w, h);
+        let inp: Vec<Vec<f32>> = (0..3)
+            .map(|k| {
+                (0..w * h)
+                    .map(|i| ((i * (k + 3)) % 7) as f32 - 2.5)
+                    .collect()
+            })
+            .collect();
+        let zero = Complex32::new(0.0, 0.0);
+        let mut normal = vec![vec![zero; w * h]; 3];
+        let mut t = vec![vec![zero; w * h]; 3];
+        f.forward_real_many(&inp, &mut normal);
+        f.forward_real_rows_t(&inp, &mut t, h);
+        for k in 0..3 {
+            for y in 0..h {
+                for x in 0..w {
+                    let d = (normal[k][y * w + x] - t[k][x * h + y]).norm();
+                    assert!(d < 1e-3, "channel {k} bin ({x}, {y})");
+                }
+            }
+        }
+        let mut back = vec![vec![0.0f32; w * h]; 3];
+        f.inverse_real_many_t(&t, &mut back);
         for k in 0..3 {
             for i in 0..w * h {
                 assert!((back[k][i] - inp[k][i]).abs() < 1e-3);

@@ -13,7 +13,7 @@
 mod common;
 mod csrt;
 mod features;
-mod fft;
+pub mod fft;
 mod kcf;
 mod mosse;
 pub mod planar;

@@ -1,0 +1,525 @@
+//! The runway found by its picture when SIFT finds too few matches.
+//!
+//! A runway a few dozen pixels across, far out or in haze, often gives a
+//! frame only one to three SIFT matches with any reference: too few for any
+//! fit. Its picture is still there. Each reference's runway, with half its
+//! size of surroundings on every side, is correlated with the whole frame at
+//! several scales, and a placement that correlates far better than anything
+//! else places the runway.
+//!
+//! The correlation is the one the weak-pose check uses (see
+//! [`crate::verify`]): band-passed images, so that haze (which scales contrast
+//! and adds light) and the brightness gradients of sky and ground do not
+//! count, and a normalised correlation over the template's textured pixels
+//! only. Pixels of a reference that carry no texture at all (a flat fill where
+//! the cockpit was masked out, a saturated sky) are left out, so that whatever
+//! the frame shows there neither helps nor hurts. All placements of one
+//! template are scored at once by FFT: the numerator and the frame's sums
+//! under the mask are three cross-correlations.
+//!
+//! The search is a last resort: it runs only without a runway survey (with one,
+//! the predicted view does this job from the telemetry), on a full-frame search
+//! that found nothing else.
+
+use glidepath_track::fft::Fft2;
+use image::imageops::{resize, FilterType};
+use image::GrayImage;
+use rustfft::num_complex::Complex32;
+
+use crate::geometry::BBox;
+
+/// A 3×3 matrix, row-major.
+type M3 = [[f64; 3]; 3];
+use crate::raster::gray_crop;
+use crate::verify::{blur, masked_blur, BAND_SIGMA, FINE_SIGMA};
+
+/// The frame is searched at most this wide (an integer downscale): a
+/// 1920-pixel frame at half size, where a runway 20 pixels across is still 10.
+pub(crate) const SEARCH_WIDTH_PX: u32 = 960;
+/// Scales of each reference tried, relative to its own pixels: `SCALES`
+/// steps from `MIN_SCALE` to `MAX_SCALE`, evenly in log. Runways at other
+/// scales are left to SIFT and to the other references.
+const MIN_SCALE: f64 = 0.5;
+const MAX_SCALE: f64 = 2.0;
+const SCALES: usize = 11;
+/// The template is the reference's runway box grown by this fraction of its
+/// size on every side (its surroundings are part of its picture), at least
+/// `MIN_GROW_PX` reference pixels, clipped to the reference image.
+const GROW: f64 = 0.5;
+const MIN_GROW_PX: f64 = 8.0;
+/// Smallest template side, pixels of the searched frame, and fewest textured
+/// template pixels: below these a correlation is noise.
+const MIN_SIDE_PX: u32 = 8;
+const MIN_TEXTURED_PX: usize = 40;
+/// A template larger than this fraction of the frame on either side is not
+/// tried: such a runway gives SIFT matches enough.
+const MAX_FRACTION: f64 = 0.5;
+/// A reference pixel is untextured when the grey levels of its 5×5
+/// neighbourhood span at most this much.
+const FLAT_RANGE: u8 = 2;
+/// A placement is scored only where the band-passed frame under the mask has
+/// at least this variance per pixel (grey levels squared): in flat sky the
+/// correlation is undefined, and the FFT's rounding alone would make one up.
+const MIN_FRAME_VARIANCE: f32 = 0.25;
+/// The search's best placement must correlate at least `detect.search_min_ncc`
+/// and this many times better than the same template anywhere else (its
+/// placements overlapping the best one by more than half left out).
+pub(crate) const MIN_RATIO: f64 = 1.1;
+/// And another reference's best placement must agree with it: its runway box
+/// overlapping the best one's at IoU `AGREE_MIN_IOU` or more, at a
+/// correlation of at least `AGREE_MIN_NCC`. Two pictures of the same runway
+/// peak at the same place; chance peaks of two templates fall apart.
+pub(crate) const AGREE_MIN_IOU: f64 = 0.3;
+pub(crate) const AGREE_MIN_NCC: f64 = 0.6;
+
+/// One reference cut and scaled for the search.
+struct Template {
+    /// Band-passed, zero mean over the mask, zero outside it.
+    data: Vec<f32>,
+    /// 1 on textured pixels, 0 elsewhere.
+    mask: Vec<f32>,
+    width: usize,
+    height: usize,
+    /// Σ data² and the mask's pixel count.
+    energy: f32,
+    count: f32,
+    /// Library index of the reference.
+    reference: usize,
+    /// Template pixels per reference pixel.
+    scale: f64,
+    /// The template's top-left corner in the reference, reference pixels.
+    origin: [f64; 2],
+    /// The runway's box in the reference, reference pixels.
+    runway: BBox,
+}
+
+/// The templates of a library for one searched frame size, made once.
+pub(crate) struct Templates {
+    /// The frame's downscale and the searched size they were made for.
+    factor: u32,
+    size: (usize, usize),
+    list: Vec<Template>,
+}
+
+/// A reference as the search needs it: its grey image and runway box.
+pub(crate) struct SearchReference<'a> {
+    /// The grey reference image.
+    pub image: &'a GrayImage,
+    /// The runway's box in it, reference pixels.
+    pub runway: BBox,
+}
+
+impl Templates {
+    /// Every reference at every scale that fits a frame of `width` × `height`.
+    pub(crate) fn new(refs: &[SearchReference<'_>], width: u32, height: u32) -> Templates {
+        let factor = search_factor(width);
+        let size = ((width / factor) as usize, (height / factor) as usize);
+        let mut list = Vec::new();
+        for (i, r) in refs.iter().enumerate() {
+            list.extend(templates_of(r, i, factor, size));
+        }
+        Templates { factor, size, list }
+    }
+
+    /// Whether these were made for a frame of this size.
+    pub(crate) fn fit(&self, width: u32, height: u32) -> bool {
+        let f = search_factor(width);
+        self.factor == f && self.size == ((width / f) as usize, (height / f) as usize)
+    }
+
+    /// How many templates a search scores.
+    #[cfg(test)]
+    pub(crate) fn len(&self) -> usize {
+        self.list.len()
+    }
+}
+
+/// The integer downscale that brings `width` to at most [`SEARCH_WIDTH_PX`].
+fn search_factor(width: u32) -> u32 {
+    width.div_ceil(SEARCH_WIDTH_PX).max(1)
+}
+
+/// The scales [`MIN_SCALE`]..[`MAX_SCALE`].
+fn scales() -> impl Iterator<Item = f64> {
+    let step = (MAX_SCALE / MIN_SCALE).ln() / (SCALES - 1) as f64;
+    (0..SCALES).map(move |i| MIN_SCALE * (step * i as f64).exp())
+}
+
+/// The templates of reference `r` (library index `index`) for a frame
+/// downscaled by `factor` to `size`.
+fn templates_of(
+    r: &SearchReference<'_>,
+    index: usize,
+    factor: u32,
+    size: (usize, usize),
+) -> Vec<Template> {
+    let (rw, rh) = (r.image.width() as f64, r.image.height() as f64);
+    let [x0, y0, x1, y1] = r.runway;
+    let gx = ((x1 - x0) * GROW).max(MIN_GROW_PX);
+    let gy = ((y1 - y0) * GROW).max(MIN_GROW_PX);
+    let cx0 = (x0 - gx).floor().clamp(0.0, rw);
+    let cy0 = (y0 - gy).floor().clamp(0.0, rh);
+    let cx1 = (x1 + gx).ceil().clamp(0.0, rw);
+    let cy1 = (y1 + gy).ceil().clamp(0.0, rh);
+    if !(cx1 - cx0 >= 2.0 && cy1 - cy0 >= 2.0) {
+        return Vec::new();
+    }
+    let crop = image::imageops::crop_imm(
+        r.image,
+        cx0 as u32,
+        cy0 as u32,
+        (cx1 - cx0) as u32,
+        (cy1 - cy0) as u32,
+    )
+    .to_image();
+    let textured = textured_mask(&crop);
+    let mut out = Vec::new();
+    for s in scales() {
+        let k = s / factor as f64;
+        let tw = (crop.width() as f64 * k).round() as u32;
+        let th = (crop.height() as f64 * k).round() as u32;
+        let too_big =
+            tw as f64 > MAX_FRACTION * size.0 as f64 || th as f64 > MAX_FRACTION * size.1 as f64;
+        if tw < MIN_SIDE_PX || th < MIN_SIDE_PX || too_big {
+            continue;
+        }
+        let grey = resize(&crop, tw, th, FilterType::Triangle);
+        let mask = resize(&textured, tw, th, FilterType::Triangle);
+        if let Some(mut t) = template(&grey, &mask) {
+            t.reference = index;
+            t.scale = k * factor as f64;
+            t.origin = [cx0, cy0];
+            t.runway = r.runway;
+            out.push(t);
+        }
+    }
+    out
+}
+
+/// 255 where the 5×5 neighbourhood has texture (a grey-level range above
+/// [`FLAT_RANGE`]), 0 where it is flat.
+fn textured_mask(img: &GrayImage) -> GrayImage {
+    let (w, h) = img.dimensions();
+    GrayImage::from_fn(w, h, |x, y| {
+        let (mut lo, mut hi) = (u8::MAX, 0u8);
+        for yy in y.saturating_sub(2)..(y + 3).min(h) {
+            for xx in x.saturating_sub(2)..(x + 3).min(w) {
+                let v = img.get_pixel(xx, yy).0[0];
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+        image::Luma([if hi - lo > FLAT_RANGE { 255 } else { 0 }])
+    })
+}
+
+/// A scaled grey template and its texture mask made ready to correlate:
+/// band-passed within the mask, zero mean over it. None when too little of
+/// it is textured or it has no contrast.
+fn template(grey: &GrayImage, mask: &GrayImage) -> Option<Template> {
+    let (w, h) = (grey.width() as usize, grey.height() as usize);
+    let m: Vec<f32> = mask
+        .as_raw()
+        .iter()
+        .map(|&v| if v >= 128 { 1.0 } else { 0.0 })
+        .collect();
+    let count = m.iter().filter(|&&v| v > 0.0).count();
+    if count < MIN_TEXTURED_PX {
+        return None;
+    }
+    let raw: Vec<f32> = grey.as_raw().iter().map(|&v| v as f32).collect();
+    let fine = masked_blur(&raw, &m, w, h, FINE_SIGMA);
+    let coarse = masked_blur(&raw, &m, w, h, BAND_SIGMA);
+    let band: Vec<f32> = fine.iter().zip(&coarse).map(|(a, b)| a - b).collect();
+    let mean = band.iter().zip(&m).map(|(v, k)| v * k).sum::<f32>() / count as f32;
+    let data: Vec<f32> = band.iter().zip(&m).map(|(v, k)| (v - mean) * k).collect();
+    let energy: f32 = data.iter().map(|v| v * v).sum();
+    (energy > 1e-3).then_some(Template {
+        data,
+        mask: m,
+        width: w,
+        height: h,
+        energy,
+        count: count as f32,
+        reference: 0,
+        scale: 1.0,
+        origin: [0.0, 0.0],
+        runway: [0.0; 4],
+    })
+}
+
+/// Where the search put the runway.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Placement {
+    /// Library index of the reference that placed it.
+    pub reference: usize,
+    /// Its correlation there.
+    pub score: f64,
+    /// The same template's best correlation elsewhere.
+    pub elsewhere: f64,
+    /// Template placements scored (all templates).
+    pub placements: usize,
+    /// Reference pixels to frame pixels (a scale and a shift).
+    pub map: M3,
+    /// The reference's runway box placed in the frame, frame pixels.
+    pub bbox: BBox,
+}
+
+/// Every template correlated with the whole frame `frame`: each reference's
+/// best placement (over its scales), the highest correlation first. Empty when
+/// no template could be scored.
+pub(crate) fn search(frame: &image::RgbImage, templates: &Templates) -> Vec<Placement> {
+    let (w, h) = frame.dimensions();
+    let f = templates.factor;
+    let grey = gray_crop(frame, 0, 0, w, h, f);
+    let (sw, sh) = (grey.width() as usize, grey.height() as usize);
+    if (sw, sh) != templates.size || sw == 0 || sh == 0 {
+        return Vec::new();
+    }
+    let raw: Vec<f32> = grey.as_raw().iter().map(|&v| v as f32).collect();
+    let fine = blur(&raw, sw, sh, FINE_SIGMA);
+    let coarse = blur(&raw, sw, sh, BAND_SIGMA);
+    let band: Vec<f32> = fine.iter().zip(&coarse).map(|(a, b)| a - b).collect();
+    let squared: Vec<f32> = band.iter().map(|v| v * v).collect();
+    let mut fft = Fft2::new(sw, sh);
+    let n = sw * sh;
+    let zero = Complex32::new(0.0, 0.0);
+    let mut spectra = vec![vec![zero; n], vec![zero; n]];
+    fft.forward_real_rows_t(&[band, squared], &mut spectra, sh);
+    let mut best: Vec<Placement> = Vec::new();
+    let mut placements = 0;
+    let mut scratch = Scratch::new(n);
+    for t in &templates.list {
+        let Some((score, elsewhere, at, scored)) =
+            correlate(&mut fft, &spectra, t, (sw, sh), &mut scratch)
+        else {
+            continue;
+        };
+        placements += scored;
+        let old = best.iter().position(|b| b.reference == t.reference);
+        if old.is_some_and(|i| best[i].score >= score) {
+            continue;
+        }
+        let k = t.scale;
+        let shift = |p: usize, o: f64| (p as f64 - k / f as f64 * o) * f as f64;
+        let (tx, ty) = (shift(at.0, t.origin[0]), shift(at.1, t.origin[1]));
+        let r = t.runway;
+        let placed = Placement {
+            reference: t.reference,
+            score,
+            elsewhere,
+            placements: 0,
+            map: [[k, 0.0, tx], [0.0, k, ty], [0.0, 0.0, 1.0]],
+            bbox: [k * r[0] + tx, k * r[1] + ty, k * r[2] + tx, k * r[3] + ty],
+        };
+        match old {
+            Some(i) => best[i] = placed,
+            None => best.push(placed),
+        }
+    }
+    best.sort_by(|a, b| b.score.total_cmp(&a.score));
+    for b in &mut best {
+        b.placements = placements;
+    }
+    best
+}
+
+/// Buffers one template's correlation reuses.
+struct Scratch {
+    pair: Vec<Vec<f32>>,
+    spec: Vec<Vec<Complex32>>,
+    prods: Vec<Vec<Complex32>>,
+    out: Vec<Vec<f32>>,
+    scores: Vec<f32>,
+}
+
+impl Scratch {
+    fn new(n: usize) -> Scratch {
+        let zero = Complex32::new(0.0, 0.0);
+        Scratch {
+            pair: vec![vec![0.0; n]; 2],
+            spec: vec![vec![zero; n]; 2],
+            prods: vec![vec![zero; n]; 3],
+            out: vec![vec![0.0; n]; 3],
+            scores: Vec::new(),
+        }
+    }
+}
+
+/// Template `t` correlated with the frame whose band-pass and its square have
+/// the spectra `frame`: (best correlation, best elsewhere, its placement, how
+/// many placements were scored).
+fn correlate(
+    fft: &mut Fft2,
+    frame: &[Vec<Complex32>],
+    t: &Template,
+    (sw, sh): (usize, usize),
+    s: &mut Scratch,
+) -> Option<(f64, f64, (usize, usize), usize)> {
+    if t.width > sw || t.height > sh {
+        return None;
+    }
+    for v in s.pair.iter_mut() {
+        v.iter_mut().for_each(|x| *x = 0.0);
+    }
+    for y in 0..t.height {
+        for x in 0..t.width {
+            s.pair[0][y * sw + x] = t.data[y * t.width + x];
+            s.pair[1][y * sw + x] = t.mask[y * t.width + x];
+        }
+    }
+    fft.forward_real_rows_t(&s.pair, &mut s.spec, t.height);
+    // Cross-correlations: F ⋆ T, F ⋆ M and F² ⋆ M.
+    let [p0, p1, p2] = &mut s.prods[..] else {
+        return None;
+    };
+    let bins = frame[0]
+        .iter()
+        .zip(&frame[1])
+        .zip(s.spec[0].iter().zip(&s.spec[1]));
+    for (i, ((f, f2), (t, m))) in bins.enumerate() {
+        let (t, m) = (t.conj(), m.conj());
+        p0[i] = f * t;
+        p1[i] = f * m;
+        p2[i] = f2 * m;
+    }
+    fft.inverse_real_many_t(&s.prods, &mut s.out);
+    let (xs, ys) = (sw - t.width, sh - t.height);
+    let cols = xs + 1;
+    s.scores.clear();
+    s.scores.resize(cols * (ys + 1), f32::NEG_INFINITY);
+    let mut scored = 0;
+    let mut best: Option<((usize, usize), f32)> = None;
+    let floor = MIN_FRAME_VARIANCE * t.count;
+    for y in 0..=ys {
+        let row = y * sw;
+        let (num, s1, s2) = (
+            &s.out[0][row..row + cols],
+            &s.out[1][row..row + cols],
+            &s.out[2][row..row + cols],
+        );
+        let dst = &mut s.scores[y * cols..(y + 1) * cols];
+        for x in 0..cols {
+            let var = s2[x] - s1[x] * s1[x] / t.count;
+            if var >= floor {
+                let v = num[x] / (t.energy * var).sqrt();
+                dst[x] = v;
+                scored += 1;
+                if best.is_none_or(|b| v > b.1) {
+                    best = Some(((x, y), v));
+                }
+            }
+        }
+    }
+    let (at, score) = best?;
+    let elsewhere = peak_apart(&s.scores, cols, at, (t.width / 2, t.height / 2));
+    Some((score as f64, elsewhere as f64, at, scored))
+}
+
+/// The highest score (0 when none) among placements more than `half` away
+/// from `at` in x or in y.
+fn peak_apart(scores: &[f32], cols: usize, at: (usize, usize), half: (usize, usize)) -> f32 {
+    let mut best = 0.0f32;
+    for (y, row) in scores.chunks(cols).enumerate() {
+        if y.abs_diff(at.1) > half.1 {
+            best = row.iter().fold(best, |b, &v| b.max(v));
+        } else {
+            let lo = at.0.saturating_sub(half.0);
+            let hi = (at.0 + half.0 + 1).min(cols);
+            best = row[..lo].iter().fold(best, |b, &v| b.max(v));
+            best = row[hi..].iter().fold(best, |b, &v| b.max(v));
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::{Luma, Rgb, RgbImage};
+
+    /// Blocky noise (3×3 blocks) that only matches itself.
+    fn patch(w: u32, h: u32, seed: u32) -> GrayImage {
+        GrayImage::from_fn(w, h, |x, y| {
+            let mut v = (x / 3).wrapping_mul(0x9e37_79b9) ^ (y / 3).wrapping_mul(0x85eb_ca6b);
+            v ^= seed.wrapping_mul(0xc2b2_ae35);
+            v ^= v >> 15;
+            v = v.wrapping_mul(0x2c1b_3c6d);
+            v ^= v >> 12;
+            Luma([(40 + v % 170) as u8])
+        })
+    }
+
+    fn frame_with(reference: &GrayImage, at: (u32, u32), w: u32, h: u32) -> RgbImage {
+        let bg = patch(w, h, 7);
+        RgbImage::from_fn(w, h, |x, y| {
+            let inside = x >= at.0
+                && y >= at.1
+                && x < at.0 + reference.width()
+                && y < at.1 + reference.height();
+            let v = if inside {
+                reference.get_pixel(x - at.0, y - at.1).0[0]
+            } else {
+                // A smooth background, unlike the reference.
+                (100 + (bg.get_pixel(x, y).0[0] as u32 % 5)) as u8
+            };
+            Rgb([v, v, v])
+        })
+    }
+
+    #[test]
+    fn a_reference_pasted_into_a_frame_is_found_where_it_was_put() {
+        let reference = patch(60, 40, 1);
+        let frame = frame_with(&reference, (210, 95), 320, 240);
+        let refs = [SearchReference {
+            image: &reference,
+            runway: [20.0, 12.0, 40.0, 28.0],
+        }];
+        let templates = Templates::new(&refs, 320, 240);
+        assert!(templates.len() > 0);
+        let p = search(&frame, &templates)[0];
+        assert!(p.score > 0.95, "{p:?}");
+        assert!(
+            (p.bbox[0] - 230.0).abs() <= 1.5 && (p.bbox[3] - 123.0).abs() <= 1.5,
+            "{p:?}"
+        );
+        assert!(p.score > MIN_RATIO * p.elsewhere, "{p:?}");
+        // The runway box maps to where it was pasted.
+        let (x, y) = (
+            p.map[0][0] * 20.0 + p.map[0][2],
+            p.map[1][1] * 12.0 + p.map[1][2],
+        );
+        assert!(
+            (x - 230.0).abs() <= 1.5 && (y - 107.0).abs() <= 1.5,
+            "{x} {y}"
+        );
+        assert!((p.map[0][0] - 1.0).abs() < 0.08, "{p:?}");
+    }
+
+    #[test]
+    fn flat_parts_of_a_reference_are_left_out() {
+        let mut reference = patch(60, 40, 1);
+        for y in 0..40 {
+            for x in 0..20 {
+                reference.put_pixel(x, y, Luma([128]));
+            }
+        }
+        let mask = textured_mask(&reference);
+        assert_eq!(mask.get_pixel(5, 20).0[0], 0);
+        assert_eq!(mask.get_pixel(45, 20).0[0], 255);
+    }
+
+    #[test]
+    fn a_frame_without_the_reference_gives_no_distinct_peak() {
+        let reference = patch(60, 40, 1);
+        let other = patch(60, 40, 3);
+        let frame = frame_with(&other, (210, 95), 320, 240);
+        let refs = [SearchReference {
+            image: &reference,
+            runway: [20.0, 12.0, 40.0, 28.0],
+        }];
+        let templates = Templates::new(&refs, 320, 240);
+        let p = search(&frame, &templates)[0];
+        assert!(p.score < 0.8, "{p:?}");
+    }
+}
