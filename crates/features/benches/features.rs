@@ -1,6 +1,8 @@
 //! Criterion benches: SIFT on a 1280×720 real frame (graf1 resized), 2-NN matching of
 //! 500 × 2000 descriptors, and homography estimation. The comparison against OpenCV is
-//! `bench/features_compare.sh`.
+//! `bench/features_compare.sh`. The SIFT and matching benches need graf1, which is not
+//! part of the repository: set `GLIDEPATH_DATA` to the folder holding `graf/`; without
+//! it they are skipped (the homography bench needs no data).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -8,17 +10,22 @@ use glidepath_features::{
     find_homography, match_descriptors, rgb_to_gray, RansacParams, Sift, SiftParams,
 };
 
-fn frame() -> image::GrayImage {
-    let p = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/data/graf/graf1.png"
-    );
-    let g = rgb_to_gray(&image::open(p).unwrap().to_rgb8());
-    image::imageops::resize(&g, 1280, 720, image::imageops::FilterType::Triangle)
+/// graf1 resized to 1280×720, or `None` (said so) without `GLIDEPATH_DATA`.
+fn frame() -> Option<image::GrayImage> {
+    let data = glidepath_testkit::data_dir("graf")?;
+    let g = rgb_to_gray(&image::open(data.join("graf1.png")).unwrap().to_rgb8());
+    Some(image::imageops::resize(
+        &g,
+        1280,
+        720,
+        image::imageops::FilterType::Triangle,
+    ))
 }
 
 fn sift(c: &mut Criterion) {
-    let img = frame();
+    let Some(img) = frame() else {
+        return;
+    };
     let mut g = c.benchmark_group("sift_1280x720");
     g.sample_size(10);
     for (name, up) in [("upsampled", true), ("no_upsample", false)] {
@@ -34,7 +41,9 @@ fn sift(c: &mut Criterion) {
 }
 
 fn matching(c: &mut Criterion) {
-    let img = frame();
+    let Some(img) = frame() else {
+        return;
+    };
     let mut s = Sift::new(SiftParams::default());
     let f = s.detect_and_compute(&img, None).unwrap();
     let q: Vec<[u8; 128]> = f.descriptors.iter().step_by(3).take(500).copied().collect();

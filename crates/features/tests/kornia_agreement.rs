@@ -1,5 +1,6 @@
 //! Agreement with kornia-imgproc 0.2's SIFT (another port of OpenCV's) on graf1: the
-//! keypoints should coincide within 1 px at the same scale almost everywhere.
+//! keypoints should coincide within 1 px at the same scale almost everywhere. Runs when
+//! `GLIDEPATH_DATA` names the folder holding `graf/` (not part of the repository).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 #[path = "support/kornia.rs"]
@@ -10,11 +11,10 @@ use glidepath_features::rgb_to_gray;
 
 #[test]
 fn keypoints_coincide_with_kornias_on_graf1() {
-    let p = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/data/graf/graf1.png"
-    );
-    let g = rgb_to_gray(&image::open(p).unwrap().to_rgb8());
+    let Some(data) = glidepath_testkit::data_dir("graf") else {
+        return;
+    };
+    let g = rgb_to_gray(&image::open(data.join("graf1.png")).unwrap().to_rgb8());
     for upsample in [true, false] {
         let ours = kornia::our_sift(&g, upsample);
         let theirs = kornia::kornia_sift(&g, upsample);

@@ -1,5 +1,8 @@
 //! SIFT + matching + homography on the real graf pair 1 → 2 against its true homography,
 //! and the options the monitor relies on (region of interest, keypoint budget).
+//!
+//! The graf images are not part of the repository: these tests run when
+//! `GLIDEPATH_DATA` names the folder holding `graf/`, and are skipped otherwise.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use glidepath_features::homography::project;
@@ -7,26 +10,29 @@ use glidepath_features::{
     find_homography, match_descriptors, rgb_to_gray, RansacParams, Roi, Sift, SiftParams,
 };
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/graf");
+use std::path::Path;
 
-fn load(i: usize) -> image::GrayImage {
-    let p = format!("{DATA}/graf{i}.png");
+fn load(data: &Path, i: usize) -> image::GrayImage {
+    let p = data.join(format!("graf{i}.png"));
     rgb_to_gray(
         &image::open(&p)
-            .unwrap_or_else(|e| panic!("{p}: {e}"))
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
             .to_rgb8(),
     )
 }
 
-fn truth(n: usize) -> [[f64; 3]; 3] {
-    let s = std::fs::read_to_string(format!("{DATA}/H1to{n}p")).unwrap();
+fn truth(data: &Path, n: usize) -> [[f64; 3]; 3] {
+    let s = std::fs::read_to_string(data.join(format!("H1to{n}p"))).unwrap();
     let v: Vec<f64> = s.split_whitespace().map(|t| t.parse().unwrap()).collect();
     [[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]]
 }
 
 #[test]
 fn graf_1_to_2_matches_and_homography() {
-    let (a, b) = (load(1), load(2));
+    let Some(data) = glidepath_testkit::data_dir("graf") else {
+        return;
+    };
+    let (a, b) = (load(&data, 1), load(&data, 2));
     let mut sift = Sift::new(SiftParams::default());
     let fa = sift.detect_and_compute(&a, None).unwrap();
     let fb = sift.detect_and_compute(&b, None).unwrap();
@@ -44,7 +50,7 @@ fn graf_1_to_2_matches_and_homography() {
         assert!(k.x >= 0.0 && k.x < 800.0 && k.y >= 0.0 && k.y < 640.0);
     }
     let m = match_descriptors(&fa.descriptors, &fb.descriptors, 0.75, false);
-    let h = truth(2);
+    let h = truth(&data, 2);
     let correct = m
         .iter()
         .filter(|m| {
@@ -86,7 +92,10 @@ fn graf_1_to_2_matches_and_homography() {
 
 #[test]
 fn roi_and_budget() {
-    let a = load(1);
+    let Some(data) = glidepath_testkit::data_dir("graf") else {
+        return;
+    };
+    let a = load(&data, 1);
     // A quarter-size crop keeps the test quick.
     let a = image::imageops::crop_imm(&a, 200, 160, 400, 320).to_image();
     let mut sift = Sift::new(SiftParams::default());

@@ -1,9 +1,14 @@
 //! Helpers shared by glidepath's integration tests: the workspace root, checks
-//! that an external tool is installed, free local ports and small rendered
-//! scenarios.
+//! that an external tool is installed, free local ports, small rendered
+//! scenarios and the opt-in outside test data.
 //!
 //! Only tests depend on this crate. A helper that cannot do its job panics
 //! with a message that says what is missing, which is how a test should fail.
+//!
+//! Some tests and benches need real images that are not part of the
+//! repository (the graf sequence, the UC Merced runway tiles): they run only
+//! when `GLIDEPATH_DATA` names the folder holding them ([`data_dir`]), and
+//! otherwise say that they were skipped and pass.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::io::BufRead;
@@ -20,6 +25,34 @@ pub fn workspace_root() -> PathBuf {
         .and_then(Path::parent)
         .expect("crates/testkit sits two levels below the workspace root")
         .to_path_buf()
+}
+
+/// The environment variable naming the folder of outside test data, which
+/// holds `graf/` and `ucmerced-runway/` (not part of the repository).
+pub const DATA_ENV: &str = "GLIDEPATH_DATA";
+
+/// `$GLIDEPATH_DATA/sub`, for a test that needs outside data. When the
+/// variable is not set (or empty), prints that the caller is skipped and
+/// returns `None`; the caller then returns without failing:
+///
+/// ```no_run
+/// let Some(graf) = glidepath_testkit::data_dir("graf") else { return };
+/// ```
+///
+/// Panics when the variable is set but `sub` is not a directory in it: the
+/// data was asked for and is not there.
+pub fn data_dir(sub: &str) -> Option<PathBuf> {
+    let Some(root) = std::env::var_os(DATA_ENV).filter(|v| !v.is_empty()) else {
+        eprintln!("skipped: set {DATA_ENV} to the shared data folder (this needs its {sub}/)");
+        return None;
+    };
+    let dir = PathBuf::from(root).join(sub);
+    assert!(
+        dir.is_dir(),
+        "{DATA_ENV} is set, but {} is not a directory",
+        dir.display()
+    );
+    Some(dir)
 }
 
 /// Panics unless `cmd arg` runs and succeeds (e.g. `require("ffmpeg", "-version")`),
@@ -65,10 +98,10 @@ pub fn read_port(child: &mut Child) -> u16 {
 /// with references, rendered once per test process into the temp directory
 /// (`gp-<tag>-<profile>-<pid>-<seed>`) and reused by later calls.
 ///
-/// The links are under test, not the monitor, so these scenarios keep the
-/// procedural ground texture they were written against, which does not depend
-/// on ../shared/data. (With the real UC Merced tiles the monitor now also ends
-/// the seed-7 nominal approach LAND and the off-track one ABORT; README.)
+/// The links are under test, not the monitor, so these scenarios always use
+/// the procedural ground texture, whatever `GLIDEPATH_SIM_TEXTURES` says.
+/// (With the real UC Merced tiles the monitor also ends the seed-7 nominal
+/// approach LAND and the off-track one ABORT; README.)
 pub fn link_scenario(tag: &str, profile: Profile, seed: u64, frames: usize, fps: f64) -> PathBuf {
     let dir = std::env::temp_dir().join(format!(
         "gp-{tag}-{}-{}-{seed}",
