@@ -18,7 +18,7 @@ mod traj;
 mod truth;
 
 pub use camera::{body_to_world, camera_to_body, mat_t_vec, mat_vec, Mat3, Pose, View};
-pub use materials::{find_texture_dir, MaterialBank, TextureError, Textures};
+pub use materials::{find_texture_dir, MaterialBank, TextureError, Textures, TEXTURES_ENV};
 pub use output::{
     encode_jpeg, reference_distances, render_references, render_scenario, render_scenario_in,
     render_suite, suite_plan, truth_of, FrameTruth, SuiteEntry,

@@ -1,7 +1,8 @@
 //! Surface detail from real imagery: asphalt, concrete, paint and grass
 //! texture cut from the UC Merced runway orthophotos (256 × 256 px at
-//! 0.3048 m/px, `../shared/data/ucmerced-runway/`), with a procedural
-//! stand-in when the tiles are not there.
+//! 0.3048 m/px; not part of the repository, opted into with
+//! `$GLIDEPATH_SIM_TEXTURES` or an explicit directory), with a procedural
+//! stand-in, made to the tiles' statistics, otherwise.
 //!
 //! From every tile the loader keeps the fine structure only: luminance minus
 //! its local mean over about 4 m, in 64 × 64 px windows (19.5 m) that are
@@ -20,9 +21,9 @@ use std::path::{Path, PathBuf};
 /// Where surface textures come from.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub enum Textures {
-    /// The UC Merced tiles if found (`$GLIDEPATH_SIM_TEXTURES`, else
-    /// `../shared/data/ucmerced-runway` from the working directory or from
-    /// the source tree), else procedural.
+    /// The tiles in `$GLIDEPATH_SIM_TEXTURES` when that variable is set
+    /// (an error if they cannot be read), else procedural. Nothing is looked
+    /// up anywhere else: real textures are opt-in.
     #[default]
     Auto,
     /// The tiles in this directory (an error if it cannot be read).
@@ -136,15 +137,16 @@ fn terr(path: &Path, m: impl std::fmt::Display) -> TextureError {
     }
 }
 
-/// The directory `Textures::Auto` uses, if any.
+/// The environment variable that opts into real texture tiles: a directory
+/// of orthophoto PNGs (the UC Merced runway class).
+pub const TEXTURES_ENV: &str = "GLIDEPATH_SIM_TEXTURES";
+
+/// The directory `Textures::Auto` uses: `$GLIDEPATH_SIM_TEXTURES` if it is
+/// set and not empty, else `None` (procedural textures).
 pub fn find_texture_dir() -> Option<PathBuf> {
-    let mut cands = Vec::new();
-    if let Some(p) = std::env::var_os("GLIDEPATH_SIM_TEXTURES") {
-        cands.push(PathBuf::from(p));
-    }
-    cands.push(PathBuf::from("../shared/data/ucmerced-runway"));
-    cands.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/ucmerced-runway"));
-    cands.into_iter().find(|p| p.join("runway00.png").is_file())
+    std::env::var_os(TEXTURES_ENV)
+        .filter(|p| !p.is_empty())
+        .map(PathBuf::from)
 }
 
 impl MaterialBank {
@@ -222,42 +224,22 @@ impl MaterialBank {
         })
     }
 
-    /// The built-in stand-in: band-limited value noise with contrasts and
-    /// colours in the range of the real tiles.
+    /// The built-in stand-in, made like the tiles' patches so that it is a
+    /// fair substitute for them: a synthetic surface (aggregate grain, a
+    /// slowly varying wear that makes the grain patchy, stains and cracks on
+    /// paving, tufts on vegetation) put through the loader's steps (minus
+    /// the local mean over about 4 m, clipped at 3 standard deviations),
+    /// with contrasts and colours drawn from the ranges of the UC Merced
+    /// tiles. Its grain is as fine and as heavy-tailed as theirs
+    /// (`procedural_detail_has_the_grain_of_real_tiles`).
     pub fn procedural() -> MaterialBank {
         let mut r = Rng::new(0x7E57, 0x7E);
-        let mk = |r: &mut Rng, green: bool| {
-            let s = r.next_u64();
-            let mut d = vec![0.0; PATCH * PATCH];
-            for (k, o) in d.iter_mut().enumerate() {
-                let (x, y) = ((k % PATCH) as f32, (k / PATCH) as f32);
-                let mut acc = 0.0;
-                let mut amp = 1.0;
-                let mut f = 1.0 / 10.0;
-                for oct in 0..4u64 {
-                    acc += amp * (value_noise(s ^ oct, x * f, y * f) - 0.5);
-                    amp *= 0.7;
-                    f *= 2.0;
-                }
-                *o = acc;
-            }
-            let (sigma, mean) = if green {
-                (
-                    r.range(0.03, 0.06) as f32,
-                    [
-                        r.range(0.27, 0.36) as f32,
-                        r.range(0.36, 0.44) as f32,
-                        r.range(0.2, 0.26) as f32,
-                    ],
-                )
-            } else {
-                let g = r.range(0.2, 0.55) as f32;
-                (r.range(0.012, 0.03) as f32, [g * 0.98, g, g * 1.03])
-            };
-            Patch::new(d, sigma, mean)
-        };
-        let paving = (0..24).map(|_| mk(&mut r, false)).collect();
-        let green = (0..24).map(|_| mk(&mut r, true)).collect();
+        let paving = (0..48)
+            .map(|_| procedural_patch(&mut r, Kind::Paving))
+            .collect();
+        let green = (0..48)
+            .map(|_| procedural_patch(&mut r, Kind::Green))
+            .collect();
         MaterialBank {
             paving,
             green,
@@ -340,6 +322,123 @@ impl MaterialBank {
             v * (1.0 - (px - 0.45) / 0.8).clamp(0.0, 1.0)
         } else {
             v
+        }
+    }
+}
+
+/// One procedural detail patch of a kind (see [`MaterialBank::procedural`]).
+fn procedural_patch(r: &mut Rng, kind: Kind) -> Patch {
+    let green = kind == Kind::Green;
+    let s = r.next_u64();
+    let n = PATCH * PATCH;
+    // grain: white noise (single aggregate stones, blades) over two octaves
+    // of value noise, weights as in the tiles' autocorrelation
+    let (w_white, w_fine, w_mid, f_fine, f_mid) = if green {
+        (0.2, 0.45, 1.3, 1.0 / 2.5, 1.0 / 11.0)
+    } else {
+        (0.4, 0.7, 0.4, 1.0 / 2.0, 1.0 / 5.0)
+    };
+    let wear_amp = if green { 1.0 } else { 2.4 };
+    let mut d = vec![0.0f32; n];
+    for (k, o) in d.iter_mut().enumerate() {
+        let (i, j) = ((k % PATCH) as i64, (k / PATCH) as i64);
+        let (x, y) = (i as f32, j as f32);
+        let white = unit(hash2(s, i, j)) - 0.5;
+        let fine = value_noise(s ^ 1, x * f_fine, y * f_fine) - 0.5;
+        let mid = value_noise(s ^ 2, x * f_mid + 17.0, y * f_mid) - 0.5;
+        // the wear: where the grain is strong and where it is smooth
+        let wear = value_noise(s ^ 3, x / 18.0 + 5.0, y / 18.0) - 0.5;
+        *o = (w_white * white + w_fine * fine + w_mid * mid) * (wear_amp * wear * 2.0).exp();
+    }
+    let rms = (d.iter().map(|v| v * v).sum::<f32>() / n as f32).sqrt();
+    // sparse marks: dark stains and light stones (paving), tufts and bare
+    // spots (vegetation), a few pixels across, far out in the tails
+    let spots = 3 + r.below(if green { 10 } else { 12 }) as usize;
+    for _ in 0..spots {
+        let (cx, cy) = (
+            r.range(0.0, PATCH as f64) as f32,
+            r.range(0.0, PATCH as f64) as f32,
+        );
+        let rad = r.range(0.6, if green { 2.2 } else { 1.8 }) as f32;
+        let sign = if r.chance(if green { 0.5 } else { 0.7 }) {
+            -1.0
+        } else {
+            1.0
+        };
+        let amp = sign * rms * r.range(2.5, 5.0) as f32;
+        stamp(&mut d, cx, cy, rad, amp);
+    }
+    // cracks and joints in paving: a wandering line of dark pixels
+    if !green && r.chance(0.6) {
+        let (mut x, mut y) = (
+            r.range(0.0, PATCH as f64) as f32,
+            r.range(0.0, PATCH as f64) as f32,
+        );
+        let mut a = r.range(0.0, std::f64::consts::TAU) as f32;
+        let amp = -rms * r.range(2.0, 4.0) as f32;
+        for _ in 0..(20 + r.below(50)) {
+            stamp(&mut d, x, y, 0.55, amp);
+            a += r.range(-0.35, 0.35) as f32;
+            x += a.cos();
+            y += a.sin();
+        }
+    }
+    // the loader's steps: minus the local mean over 13 × 13 px, robust clip
+    let mut hp = vec![0.0f32; n];
+    const RAD: usize = 6;
+    for j in 0..PATCH {
+        for i in 0..PATCH {
+            let (i0, j0) = (i.saturating_sub(RAD), j.saturating_sub(RAD));
+            let (i1, j1) = ((i + RAD + 1).min(PATCH), (j + RAD + 1).min(PATCH));
+            let mut acc = 0.0;
+            for jj in j0..j1 {
+                acc += d[jj * PATCH + i0..jj * PATCH + i1].iter().sum::<f32>();
+            }
+            hp[j * PATCH + i] = d[j * PATCH + i] - acc / ((i1 - i0) * (j1 - j0)) as f32;
+        }
+    }
+    let sd = (hp.iter().map(|v| v * v).sum::<f32>() / n as f32).sqrt();
+    for v in hp.iter_mut() {
+        *v = v.clamp(-3.0 * sd, 3.0 * sd);
+    }
+    // contrast and colour in the ranges of the tiles' patches
+    let (sigma, mean) = if green {
+        let l = r.range(0.29, 0.45) as f32;
+        let tint = [
+            r.range(0.8, 1.05) as f32,
+            r.range(1.05, 1.25) as f32,
+            r.range(0.85, 0.95) as f32,
+        ];
+        let t = (tint[0] + tint[1] + tint[2]) / 3.0;
+        (
+            r.range(0.018, 0.06) as f32,
+            [l * tint[0] / t, l * tint[1] / t, l * tint[2] / t],
+        )
+    } else {
+        let l = r.range(0.17, 0.68) as f32;
+        let tint = [
+            r.range(0.92, 1.07) as f32,
+            r.range(0.96, 1.0) as f32,
+            r.range(0.94, 1.12) as f32,
+        ];
+        let t = (tint[0] + tint[1] + tint[2]) / 3.0;
+        (
+            0.008 + l * r.range(0.045, 0.085) as f32,
+            [l * tint[0] / t, l * tint[1] / t, l * tint[2] / t],
+        )
+    };
+    Patch::new(hp, sigma, mean)
+}
+
+/// Adds a round mark of radius `rad` px and height `amp` at `(cx, cy)`.
+fn stamp(d: &mut [f32], cx: f32, cy: f32, rad: f32, amp: f32) {
+    let r2 = (2.0 * rad).ceil() as i64;
+    let (ci, cj) = (cx.floor() as i64, cy.floor() as i64);
+    for j in (cj - r2).max(0)..=(cj + r2).min(PATCH as i64 - 1) {
+        for i in (ci - r2).max(0)..=(ci + r2).min(PATCH as i64 - 1) {
+            let (dx, dy) = (i as f32 + 0.5 - cx, j as f32 + 0.5 - cy);
+            let w = (-(dx * dx + dy * dy) / (2.0 * rad * rad)).exp();
+            d[j as usize * PATCH + i as usize] += amp * w;
         }
     }
 }
@@ -481,6 +580,57 @@ mod tests {
         assert_ne!(d, e);
     }
 
+    /// Mean over a bank's patches of a kind: lag-1 autocorrelation along rows,
+    /// kurtosis, and the median contrast.
+    fn grain(b: &MaterialBank, k: Kind) -> (f32, f32, f32) {
+        let ps = b.patches(k);
+        let (mut ac, mut kurt) = (0.0, 0.0);
+        for p in ps {
+            let mut s = 0.0;
+            for j in 0..PATCH {
+                for i in 0..PATCH - 1 {
+                    s += p.full[j * PATCH + i] * p.full[j * PATCH + i + 1];
+                }
+            }
+            ac += s / (PATCH * (PATCH - 1)) as f32;
+            kurt += p.full.iter().map(|v| v.powi(4)).sum::<f32>() / p.full.len() as f32;
+        }
+        let mut sig: Vec<f32> = ps.iter().map(|p| p.sigma).collect();
+        sig.sort_by(f32::total_cmp);
+        let n = ps.len() as f32;
+        (ac / n, kurt / n, sig[sig.len() / 2])
+    }
+
+    #[test]
+    fn procedural_detail_has_the_grain_of_real_tiles() {
+        // Measured on the 100 UC Merced runway tiles (2026-12-21): paving
+        // lag-1 autocorrelation 0.46, kurtosis 7.0, median sigma 0.035;
+        // vegetation 0.72, 4.3, 0.040. The earlier value-noise bank had 0.90
+        // and 2.8 for both: blobs several pixels across and no fine grain.
+        let b = MaterialBank::procedural();
+        let (ac, kurt, sig) = grain(&b, Kind::Paving);
+        assert!((0.35..0.6).contains(&ac), "paving autocorrelation {ac}");
+        assert!(kurt > 5.0, "paving kurtosis {kurt}");
+        assert!((0.025..0.045).contains(&sig), "paving sigma {sig}");
+        let (ac, kurt, sig) = grain(&b, Kind::Green);
+        assert!((0.6..0.85).contains(&ac), "vegetation autocorrelation {ac}");
+        assert!(kurt > 3.5, "vegetation kurtosis {kurt}");
+        assert!((0.025..0.05).contains(&sig), "vegetation sigma {sig}");
+        // against the tiles themselves when they are at hand
+        let Some(dir) = glidepath_testkit::data_dir("ucmerced-runway") else {
+            return;
+        };
+        let real = MaterialBank::from_dir(&dir).unwrap();
+        for k in [Kind::Paving, Kind::Green] {
+            let (a, b) = (grain(&b, k), grain(&real, k));
+            assert!(
+                (a.0 - b.0).abs() < 0.12,
+                "{k:?}: autocorrelation {a:?} vs {b:?}"
+            );
+            assert!((a.2 / b.2 - 1.0).abs() < 0.3, "{k:?}: sigma {a:?} vs {b:?}");
+        }
+    }
+
     #[test]
     fn tiles_split_into_paving_and_vegetation_patches() {
         // a synthetic 128×128 tile: left half grey asphalt with grain, right half green grass
@@ -531,9 +681,8 @@ mod tests {
 
     #[test]
     fn the_real_tiles_load_when_present() {
-        // CI has ../shared/data next to the repository
-        let Some(dir) = find_texture_dir() else {
-            eprintln!("ucmerced-runway not found; skipped");
+        // opt-in: $GLIDEPATH_DATA/ucmerced-runway (CI sets GLIDEPATH_DATA)
+        let Some(dir) = glidepath_testkit::data_dir("ucmerced-runway") else {
             return;
         };
         let b = MaterialBank::from_dir(&dir).unwrap();

@@ -371,8 +371,20 @@ fn different_world_seeds_give_different_runways() {
 
 #[test]
 fn real_texture_worlds_are_deterministic_and_seeded() {
-    // the UC Merced tiles when ../shared/data is there (CI), else the procedural bank
-    let bank = MaterialBank::load(&Textures::Auto).unwrap();
+    // the procedural bank, and the UC Merced tiles when GLIDEPATH_DATA has them
+    let mut banks = vec![MaterialBank::load(&Textures::Procedural).unwrap()];
+    if let Some(dir) = glidepath_testkit::data_dir("ucmerced-runway") {
+        banks.push(MaterialBank::load(&Textures::Dir(dir)).unwrap());
+    }
+    for bank in &banks {
+        worlds_are_deterministic_and_seeded(bank);
+    }
+    // an explicit directory that does not exist is an error, not a silent fallback
+    let missing = Textures::Dir(std::env::temp_dir().join("glidepath-no-such-tiles"));
+    assert!(MaterialBank::load(&missing).is_err());
+}
+
+fn worlds_are_deterministic_and_seeded(bank: &MaterialBank) {
     let detail = SceneDetail { texel_scale: 4.0 };
     let build = |seed: u64| {
         Scene::build_with(
@@ -380,7 +392,7 @@ fn real_texture_worlds_are_deterministic_and_seeded() {
             seed,
             SceneStyle::Textured,
             detail,
-            &bank,
+            bank,
         )
     };
     let (a, a2, b) = (build(5), build(5), build(6));
@@ -402,8 +414,5 @@ fn real_texture_worlds_are_deterministic_and_seeded() {
         .zip(ib.as_raw())
         .filter(|(x, y)| x != y)
         .count();
-    assert!(diff > ia.as_raw().len() / 2, "{diff}");
-    // an explicit directory that does not exist is an error, not a silent fallback
-    let missing = Textures::Dir(std::env::temp_dir().join("glidepath-no-such-tiles"));
-    assert!(MaterialBank::load(&missing).is_err());
+    assert!(diff > ia.as_raw().len() / 2, "{}: {diff}", bank.source());
 }
