@@ -1,8 +1,15 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
-//! End-to-end on a tiny synthetic flight: a real runway orthophoto (UC Merced,
-//! public domain) warped by known homographies into small frames over a noise
+//! End-to-end on a tiny synthetic flight: a top-down image of a runway
+//! threshold warped by known homographies into small frames over a noise
 //! background, approaching (growing) either centred on the static point or
 //! drifting off to the side.
+//!
+//! The runway image, `tests/data/runway_threshold.png`, is the project's own:
+//! the simulator's procedural world seen straight down, rendered by
+//! `cargo run -p glidepath-sim --example ortho_fixture -- crates/monitor/tests/data/runway_threshold.png`
+//! (which regenerates it). With `GLIDEPATH_DATA` set, the centred approach is
+//! also flown with a real orthophoto (UC Merced runway01, not part of the
+//! repository).
 
 use glidepath_io::{Camera, Decision, ReferenceEntry, Source};
 use glidepath_monitor::{
@@ -13,23 +20,22 @@ use image::{GrayImage, Rgb, RgbImage};
 const W: u32 = 320;
 const H: u32 = 240;
 
-fn data(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data")
-        .join(name)
-}
+/// The runway image, 256 × 256 px, rendered by the simulator (module docs).
+const FIXTURE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/data/runway_threshold.png"
+);
 
 fn reference() -> RgbImage {
-    let p = data("ucmerced-runway/runway01.png");
-    let full = image::open(&p)
-        .unwrap_or_else(|e| {
-            panic!(
-                "{}: {e} (the shared test data must be present)",
-                p.display()
-            )
-        })
+    reference_from(std::path::Path::new(FIXTURE))
+}
+
+/// A reference about the size the runway has in the frames, as from a prior
+/// flight: the image at `p` resized to 128 × 128.
+fn reference_from(p: &std::path::Path) -> RgbImage {
+    let full = image::open(p)
+        .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
         .to_rgb8();
-    // A reference about the size the runway has in the frames, as from a prior flight.
     image::imageops::resize(&full, 128, 128, image::imageops::FilterType::Triangle)
 }
 
@@ -124,7 +130,7 @@ fn library(r: &RgbImage, cfg: &Config) -> ReferenceLibrary {
     ReferenceLibrary::from_images(
         vec![(
             ReferenceEntry {
-                file: "runway01.png".into(),
+                file: "runway.png".into(),
                 distance_m: -1.0,
                 corners: None,
             },
@@ -149,8 +155,18 @@ fn fly(
     drift: f64,
     telemetry: impl Fn(usize) -> Option<TelemetrySample>,
 ) -> Vec<(FrameRecord, [f64; 4])> {
-    let r = reference();
-    let lib = library(&r, &cfg);
+    fly_with(&reference(), cfg, n, drift, telemetry)
+}
+
+/// [`fly`] with the runway image `r`.
+fn fly_with(
+    r: &RgbImage,
+    cfg: Config,
+    n: usize,
+    drift: f64,
+    telemetry: impl Fn(usize) -> Option<TelemetrySample>,
+) -> Vec<(FrameRecord, [f64; 4])> {
+    let lib = library(r, &cfg);
     let mut m = Monitor::new(cfg, lib, camera(), None).unwrap();
     let bg = background(7);
     let mut out = Vec::new();
@@ -158,7 +174,7 @@ fn fly(
         let t = i as f64 / n as f64;
         let scale = 0.9 + 0.4 * t;
         let cx = W as f64 / 2.0 + drift * i as f64;
-        let (frame, truth) = compose(&bg, &r, scale, cx, H as f64 / 2.0 + 10.0, 0.2);
+        let (frame, truth) = compose(&bg, r, scale, cx, H as f64 / 2.0 + 10.0, 0.2);
         let rec = m.step(FrameInput {
             index: i as u64,
             time_s: i as f64 / 10.0,
@@ -172,7 +188,20 @@ fn fly(
 
 #[test]
 fn centred_approach_is_detected_tracked_and_lands() {
-    let recs = fly(Config::default(), 24, 0.0, |_| None);
+    check_centred_approach(&fly(Config::default(), 24, 0.0, |_| None));
+}
+
+#[test]
+fn centred_approach_over_a_real_orthophoto_lands() {
+    let Some(dir) = glidepath_testkit::data_dir("ucmerced-runway") else {
+        return;
+    };
+    let r = reference_from(&dir.join("runway01.png"));
+    check_centred_approach(&fly_with(&r, Config::default(), 24, 0.0, |_| None));
+}
+
+/// What a centred 24-frame approach must give.
+fn check_centred_approach(recs: &[(FrameRecord, [f64; 4])]) {
     for (r, t) in recs
         .iter()
         .filter(|_| std::env::var_os("GLIDEPATH_TEST_VERBOSE").is_some())
