@@ -46,8 +46,8 @@ pub struct Args {
     #[arg(long)]
     pub png: bool,
     /// Real surface textures: a directory of orthophoto tiles (the UC Merced
-    /// runway class), or `procedural`; default: ../shared/data/ucmerced-runway
-    /// if found, else procedural.
+    /// runway class, not part of the repository), or `procedural`; default:
+    /// the directory in $GLIDEPATH_SIM_TEXTURES if set, else procedural.
     #[arg(long)]
     pub textures: Option<String>,
     /// Render the standard suite into OUT.

@@ -132,16 +132,30 @@ fn records(p: PathBuf) -> Vec<csv::StringRecord> {
 /// World `seed` of `bench/worlds.sh`: a `profile` approach in `weather`,
 /// 200 frames at 5 fps, 640×360, with references.
 fn sim_world(sc: &std::path::Path, seed: u64, profile: &str, weather: &str) {
-    run_ok(
-        glidepath()
-            .arg("sim")
-            .arg(sc)
-            .args(["--seed", &seed.to_string()])
-            .args(["--profile", profile, "--weather", weather])
-            .args([
-                "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
-            ]),
-    );
+    sim_world_textured(sc, seed, profile, weather, None);
+}
+
+/// [`sim_world`] with the texture tiles in `textures` (else the default:
+/// `$GLIDEPATH_SIM_TEXTURES`, or procedural).
+fn sim_world_textured(
+    sc: &std::path::Path,
+    seed: u64,
+    profile: &str,
+    weather: &str,
+    textures: Option<&std::path::Path>,
+) {
+    let mut cmd = glidepath();
+    cmd.arg("sim")
+        .arg(sc)
+        .args(["--seed", &seed.to_string()])
+        .args(["--profile", profile, "--weather", weather])
+        .args([
+            "--frames", "200", "--fps", "5", "--size", "640x360", "--refs", "-q",
+        ]);
+    if let Some(t) = textures {
+        cmd.arg("--textures").arg(t);
+    }
+    run_ok(&mut cmd);
 }
 
 /// Replaces the references of scenario `a` with those of `b`.
@@ -267,7 +281,9 @@ fn another_airfield_s_references_pool_into_no_runway() {
 
 /// A crosswind approach at dusk on an airfield outside the suite (world 105):
 /// the runway lights place the runway down to 530 m, then the threshold bar
-/// leaves the bottom of the frame, and the daylight references match nothing.
+/// leaves the bottom of the frame, and the daylight references match little
+/// or nothing. (With the old value-noise textures, far smoother than real
+/// paving, they matched so well there that no lights keyframe was needed.)
 /// The frames' own SIFT features, kept as a keyframe when the lights placed the
 /// runway, confirm the plane track from then on, so the detection stays fresh
 /// at the decision gate: LAND. (Before, the stale detection froze ABORT at the
@@ -363,17 +379,27 @@ fn at_night_the_edge_lights_keep_the_runway_past_the_threshold() {
     );
 }
 
-/// World 107 of `bench/worlds.sh`: a nominal approach in rain. Beyond 1000 m
-/// each frame gives 6 or 7 ratio-test matches, fewer than a detection needs;
-/// pooled over the last frames that found nothing (`detect.pool_frames`) they
-/// place the runway. Bin A (1300-1000 m): found on 12 fewer frames without
-/// pooling (73 %), on all with it when this test was written; without
-/// telemetry, unrotated, on 41 of 44.
+/// World 107 of `bench/worlds.sh` with the real UC Merced textures: a
+/// nominal approach in rain. Beyond 1000 m each frame gives 6 or 7
+/// ratio-test matches, fewer than a detection needs; pooled over the last
+/// frames that found nothing (`detect.pool_frames`) they place the runway.
+/// Bin A (1300-1000 m): found on 12 fewer frames without pooling (73 %), on
+/// all with it when this test was written; without telemetry, unrotated, on
+/// 41 of 44.
+///
+/// Opt-in (`GLIDEPATH_DATA`): how many matches a far frame gives sits just
+/// below the threshold here only with the real tiles. With the procedural
+/// bank the same world (and nominal rain worlds 211 and 301-308, crosswind
+/// 112 and 207, tried on 2026-12-21) finds the runway on at least 41 of 44
+/// frames of bin A without pooling, leaving nothing for pooling to show.
 #[test]
 fn far_out_in_rain_pooled_matches_find_the_runway() {
+    let Some(tiles) = glidepath_testkit::data_dir("ucmerced-runway") else {
+        return;
+    };
     let dir = out_dir("rain-107");
     let sc = dir.join("sc");
-    sim_world(&sc, 107, "nominal", "rain");
+    sim_world_textured(&sc, 107, "nominal", "rain", Some(&tiles));
     let truth = records(sc.join("truth.csv"));
     let bin_a = |results: &[csv::StringRecord]| bin_counts(&truth, results, 1000.0..1300.0);
     run_logged(&sc, &dir);
