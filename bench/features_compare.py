@@ -2,7 +2,8 @@
 """Ours vs OpenCV, in one run: SIFT speed on 1280x720, matching speed 500 x 2000,
 and quality on the graf sequence against the true homographies.
 
-Usage: bench/features_compare.sh   (builds the Rust helper, then runs this)
+Usage: GLIDEPATH_DATA=DIR bench/features_compare.sh   (builds the Rust helper, then runs this)
+DIR holds graf/ and ucmerced-runway/ (outside data, not in the repository).
    or: python3 bench/features_compare.py --bin target/release/examples/features_bench
 
 Needs: pip install opencv-contrib-python-headless numpy
@@ -19,7 +20,7 @@ import cv2
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-DATA = os.path.normpath(os.path.join(HERE, "..", "..", "shared", "data"))
+DATA = None  # the outside data folder (graf/, ucmerced-runway/), from --data or $GLIDEPATH_DATA
 
 
 def run(bin_, *args):
@@ -116,7 +117,16 @@ def main():
     ap.add_argument("--rounds", type=int, default=5, help="alternated OpenCV/ours rounds")
     ap.add_argument("--skip-kornia", action="store_true", help="skip the slow kornia-imgproc agreement")
     ap.add_argument("--threads", type=int, default=1, help="our SIFT threads (OpenCV stays at 1)")
+    ap.add_argument("--data", default=os.environ.get("GLIDEPATH_DATA"),
+                    help="the outside data folder holding graf/ and ucmerced-runway/ (default: $GLIDEPATH_DATA)")
     a = ap.parse_args()
+    global DATA
+    if not a.data:
+        sys.exit("features_compare.py: no data: set GLIDEPATH_DATA (or --data) to the folder holding graf/ "
+                 "and ucmerced-runway/; they are not part of the repository")
+    if not os.path.isdir(os.path.join(a.data, "graf")):
+        sys.exit(f"features_compare.py: {a.data}: no graf/ there")
+    DATA = a.data
     cv2.setNumThreads(1)
     print("OpenCV", cv2.__version__, "single-threaded; ours:", a.bin, "threads", a.threads)
     tmp = tempfile.mkdtemp(prefix="features_bench_")

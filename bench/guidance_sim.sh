@@ -9,9 +9,10 @@ cd "$(dirname "$0")/.."
 noise="${1:-1.0}"
 out=bench/out/guidance
 mkdir -p "$out"
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/work/target-guide}"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}"
 cargo build -q -p glidepath-cli
 bin="$CARGO_TARGET_DIR/debug/glidepath"
+source bench/sim_textures.sh
 dirs=()
 for p in nominal crosswind off-track turn-onto-final; do
   d="$out/$p"

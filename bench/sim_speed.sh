@@ -12,6 +12,7 @@ weathers=("$@")
 [ ${#weathers[@]} -eq 0 ] && weathers=(clear haze rain dusk night)
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}"
 cargo build --release -q -p glidepath-sim --example speed
+source bench/sim_textures.sh
 peer=$(python3 bench/sim_peer_opencv.py "$frames" | tee /dev/stderr | awk '{for(i=1;i<=NF;i++) if ($i=="fps") print $(i-1)}')
 for w in "${weathers[@]}"; do
   line=$(RAYON_NUM_THREADS=2 "$CARGO_TARGET_DIR/release/examples/speed" "$frames" 1280 720 "$w" | tee /dev/stderr | grep 'frames/s;')

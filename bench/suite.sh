@@ -5,7 +5,8 @@
 #   bench/suite.sh [SUITE_DIR] [OUT_DIR] [-- extra `glidepath run` flags]
 #
 # Environment: SIZE (640x360), FRAMES (200: 40 s at 5 fps, a realistic approach speed), GLIDEPATH (the binary; built in
-# release by default), JOBS (scenarios run at once, 1), THREADS (per run, 1).
+# release by default), JOBS (scenarios run at once, 1), THREADS (per run, 1), GLIDEPATH_DATA or
+# GLIDEPATH_SIM_TEXTURES (the real texture tiles; procedural without them, bench/sim_textures.sh).
 # The suite is rendered only when SUITE_DIR has no scenarios yet, so repeated
 # runs compare the monitor on the same frames.
 set -euo pipefail
@@ -22,6 +23,7 @@ if [[ -z ${GLIDEPATH:-} ]]; then
   (cd "$root" && cargo build --release -q -p glidepath-cli)
   GLIDEPATH=${CARGO_TARGET_DIR:-$root/target}/release/glidepath
 fi
+source "$(dirname "${BASH_SOURCE[0]}")/sim_textures.sh"
 if ! ls "$suite"/*/truth.csv >/dev/null 2>&1; then
   echo "rendering the suite ($size, $frames frames) into $suite" >&2
   "$GLIDEPATH" sim --suite "$suite" --size "$size" --frames "$frames"

@@ -10,6 +10,7 @@ out=bench/out/video_vs_frames
 mkdir -p "$out"
 G=${GLIDEPATH:-${CARGO_TARGET_DIR:-target}/release/glidepath}
 [ -x "$G" ] || cargo build -q --release -p glidepath-cli
+source bench/sim_textures.sh
 crf=${2:-18}
 if [ -n "${1:-}" ]; then
   sc=$1

@@ -6,7 +6,9 @@
 #
 #   bench/worlds.sh [WORLDS_DIR] [OUT_DIR] [-- extra `glidepath run` flags]
 #
-# Environment: GLIDEPATH (the binary; built in release by default), JOBS (2).
+# Environment: GLIDEPATH (the binary; built in release by default), JOBS (2),
+# GLIDEPATH_DATA or GLIDEPATH_SIM_TEXTURES (the real texture tiles; procedural
+# without them, bench/sim_textures.sh).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 worlds=${1:-$root/bench/out/worlds}
@@ -49,6 +51,7 @@ list="101 nominal clear
 214 nominal dusk
 215 crosswind clear
 216 off-track night"
+source "$(dirname "${BASH_SOURCE[0]}")/sim_textures.sh"
 one() {
   local seed=$1 profile=$2 weather=$3 name sc
   name=w${seed}_${profile}_${weather}
