@@ -637,8 +637,9 @@ pub struct DetectConfig {
     /// full-frame search for a runway not yet found: each reference's runway
     /// and its surroundings are correlated with the whole frame at 0.5-2x
     /// their scale (band-passed, normalised, by FFT). The best placement
-    /// places the runway when it correlates at least this well and 1.1 times
-    /// better than the same template anywhere else (0 disables).
+    /// places the runway when it correlates at least this well and 1.2 times
+    /// better than the same template anywhere else, or 1.1 times with another
+    /// reference's best placement agreeing (0 disables).
     pub search_min_ncc: f64,
     /// The map fitted from a reference (or the keyframe) to the frame when
     /// the runway is not surveyed (no runway.json, or `plane_pose` off). With

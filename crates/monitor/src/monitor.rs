@@ -29,7 +29,8 @@ use crate::plane_track::{plane_confidence, PlaneTrack};
 use crate::pose::PoseEstimator;
 use crate::raster::{downscale_rgb, gray_crop};
 use crate::search::{
-    search, SearchReference, Templates, AGREE_MIN_IOU, AGREE_MIN_NCC, MIN_RATIO as SEARCH_MIN_RATIO,
+    search, SearchReference, Templates, AGREE_MIN_IOU, AGREE_MIN_NCC,
+    MIN_RATIO as SEARCH_MIN_RATIO, SOLO_RATIO,
 };
 use crate::verify::{BandPassed, Confirmed, Support, POSE_SLACK_PX};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
@@ -1772,10 +1773,13 @@ impl Monitor {
             .iter()
             .filter(|q| q.score >= AGREE_MIN_NCC && iou(&q.bbox, &p.bbox) >= AGREE_MIN_IOU)
             .count();
-        if p.score < min || p.score < SEARCH_MIN_RATIO * p.elsewhere || agree == 0 {
+        let distinct = p.score >= SEARCH_MIN_RATIO * p.elsewhere
+            && (agree > 0 || p.score >= SOLO_RATIO * p.elsewhere);
+        if p.score < min || !distinct {
+            let b = p.bbox;
             return Err(format!(
-                "best: reference {}, correlation {:.2}, {:.2} elsewhere, {agree} other references agree",
-                r.index, p.score, p.elsewhere
+                "best: reference {} at [{:.0}, {:.0}, {:.0}, {:.0}], correlation {:.2}, {:.2} elsewhere, {agree} other references agree",
+                r.index, b[0], b[1], b[2], b[3], p.score, p.elsewhere
             ));
         }
         let corners = r

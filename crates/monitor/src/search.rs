@@ -71,6 +71,9 @@ pub(crate) const MIN_RATIO: f64 = 1.1;
 /// peak at the same place; chance peaks of two templates fall apart.
 pub(crate) const AGREE_MIN_IOU: f64 = 0.3;
 pub(crate) const AGREE_MIN_NCC: f64 = 0.6;
+/// A placement this many times better than its template anywhere else
+/// stands out on its own and needs no other reference to agree.
+pub(crate) const SOLO_RATIO: f64 = 1.2;
 
 /// One reference cut and scaled for the search.
 struct Template {

@@ -62,6 +62,11 @@ fn camera() -> Camera {
 /// Two references of the scene, cut as from two earlier frames: at its own
 /// size and at 0.8 of it.
 fn library(cfg: &Config) -> ReferenceLibrary {
+    library_of(cfg, &[0, 1])
+}
+
+/// Those of these references whose indices are in `keep`.
+fn library_of(cfg: &Config, keep: &[usize]) -> ReferenceLibrary {
     let (img, b) = scene();
     let small = resize(&img, 96, 72, FilterType::Triangle);
     let quad = |b: [f64; 4], k: f64| {
@@ -77,11 +82,13 @@ fn library(cfg: &Config) -> ReferenceLibrary {
         distance_m: -1.0,
         corners: quad(b, k),
     };
-    ReferenceLibrary::from_images(
-        vec![(entry("a.png", 1.0), img), (entry("b.png", 0.8), small)],
-        &cfg.sift.reference_params(1),
-    )
-    .unwrap()
+    let images = vec![(entry("a.png", 1.0), img), (entry("b.png", 0.8), small)]
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| keep.contains(i))
+        .map(|(_, e)| e)
+        .collect();
+    ReferenceLibrary::from_images(images, &cfg.sift.reference_params(1)).unwrap()
 }
 
 /// A frame of hazy ground with the scene at 0.7 of its size, its top-left
@@ -110,7 +117,11 @@ fn frame(with_runway: bool, x: u32, y: u32) -> (RgbImage, [f64; 4]) {
 }
 
 fn run(cfg: &Config, img: &RgbImage) -> FrameRecord {
-    let mut m = Monitor::new(cfg.clone(), library(cfg), camera(), None).unwrap();
+    run_with(cfg, library(cfg), img)
+}
+
+fn run_with(cfg: &Config, lib: ReferenceLibrary, img: &RgbImage) -> FrameRecord {
+    let mut m = Monitor::new(cfg.clone(), lib, camera(), None).unwrap();
     m.step(FrameInput {
         index: 0,
         time_s: 0.0,
@@ -172,5 +183,25 @@ fn with_the_picture_search_off_the_same_frame_gives_no_box() {
     cfg.detect.search_min_ncc = 0.0;
     let (img, _) = frame(true, 300, 150);
     let rec = run(&cfg, &img);
+    assert!(rec.bbox.is_none(), "{:?} ({:?})", rec.bbox, rec.note);
+}
+
+#[test]
+fn one_reference_alone_places_the_runway_only_where_it_stands_out() {
+    // With no second reference to agree, the peak must be 1.2 times the
+    // template's best elsewhere: the drawn runway on smooth ground is. (The
+    // smaller reference: the frame's runway is 0.875 of it, close to one of
+    // the scales tried.)
+    let cfg = stills_without_fits();
+    let (img, truth) = frame(true, 300, 150);
+    let rec = run_with(&cfg, library_of(&cfg, &[1]), &img);
+    assert!(
+        rec.bbox.is_some_and(|b| iou(&b, &truth) >= 0.7),
+        "{:?} against {truth:?} ({:?})",
+        rec.bbox,
+        rec.note
+    );
+    let (empty, _) = frame(false, 0, 0);
+    let rec = run_with(&cfg, library_of(&cfg, &[1]), &empty);
     assert!(rec.bbox.is_none(), "{:?} ({:?})", rec.bbox, rec.note);
 }
