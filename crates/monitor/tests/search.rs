@@ -4,6 +4,7 @@
 //! references' pictures with the whole frame, on drawn images.
 
 use glidepath_io::{Camera, ReferenceEntry};
+use glidepath_monitor::geometry::iou;
 use glidepath_monitor::{Config, FrameInput, FrameRecord, Monitor, ReferenceLibrary};
 use image::imageops::{resize, FilterType};
 use image::{GrayImage, Luma, Rgb, RgbImage};
@@ -128,13 +129,6 @@ fn run_with(cfg: &Config, lib: ReferenceLibrary, img: &RgbImage) -> FrameRecord 
         image: Some(img),
         telemetry: None,
     })
-}
-
-fn iou(a: &[f64; 4], b: &[f64; 4]) -> f64 {
-    let ix = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
-    let iy = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
-    let i = ix * iy;
-    i / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - i)
 }
 
 /// A still whose SIFT matches can make no fit that stands alone (the fits'

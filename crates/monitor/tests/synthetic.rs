@@ -12,6 +12,7 @@
 //! repository).
 
 use glidepath_io::{Camera, Decision, ReferenceEntry, Source};
+use glidepath_monitor::geometry::iou;
 use glidepath_monitor::{
     Config, DecisionMode, FrameInput, FrameRecord, Monitor, ReferenceLibrary, TelemetrySample,
 };
@@ -139,13 +140,6 @@ fn library(r: &RgbImage, cfg: &Config) -> ReferenceLibrary {
         &cfg.sift.reference_params(1),
     )
     .unwrap()
-}
-
-fn iou(a: &[f64; 4], b: &[f64; 4]) -> f64 {
-    let ix = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
-    let iy = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
-    let i = ix * iy;
-    i / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - i)
 }
 
 /// Runs a flight of `n` frames; `drift` px per frame of sideways motion.
