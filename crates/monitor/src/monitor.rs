@@ -530,6 +530,8 @@ pub struct Monitor {
     /// The references cut and scaled for the picture search (see
     /// [`crate::search`]), made at its first use for the frame's size.
     search: Option<Templates>,
+    /// Its worker threads when `threads` > 1, started at its first use.
+    search_pool: Option<rayon::ThreadPool>,
     stats: MonitorStats,
 }
 
@@ -645,6 +647,7 @@ impl Monitor {
             last_time: None,
             glimpse: None,
             search: None,
+            search_pool: None,
             stats: MonitorStats::default(),
         })
     }
@@ -1764,8 +1767,16 @@ impl Monitor {
                 .collect();
             self.search = Some(Templates::new(&refs, w, h));
         }
+        if self.cfg.threads > 1 && self.search_pool.is_none() {
+            // Without a pool (the threads could not start) the search runs on
+            // this thread, with the same result.
+            self.search_pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(self.cfg.threads)
+                .build()
+                .ok();
+        }
         let templates = self.search.as_ref().ok_or("no templates")?;
-        let placed = search(img, templates);
+        let placed = search(img, templates, self.search_pool.as_ref());
         let p = *placed.first().ok_or("no reference fits the frame")?;
         let r = &self.lib.references[p.reference];
         let min = self.cfg.detect.search_min_ncc;

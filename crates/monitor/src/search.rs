@@ -24,6 +24,7 @@
 use glidepath_track::fft::Fft2;
 use image::imageops::{resize, FilterType};
 use image::GrayImage;
+use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
 
 use crate::geometry::BBox;
@@ -271,7 +272,15 @@ pub(crate) struct Placement {
 /// Every template correlated with the whole frame `frame`: each reference's
 /// best placement (over its scales), the highest correlation first. Empty when
 /// no template could be scored.
-pub(crate) fn search(frame: &image::RgbImage, templates: &Templates) -> Vec<Placement> {
+///
+/// With a thread pool the templates are correlated in parallel; the result is
+/// the same as without, since each template's correlation stands alone and
+/// they are reduced in their order.
+pub(crate) fn search(
+    frame: &image::RgbImage,
+    templates: &Templates,
+    pool: Option<&rayon::ThreadPool>,
+) -> Vec<Placement> {
     let (w, h) = frame.dimensions();
     let f = templates.factor;
     let grey = gray_crop(frame, 0, 0, w, h, f);
@@ -289,13 +298,33 @@ pub(crate) fn search(frame: &image::RgbImage, templates: &Templates) -> Vec<Plac
     let zero = Complex32::new(0.0, 0.0);
     let mut spectra = vec![vec![zero; n], vec![zero; n]];
     fft.forward_real_rows_t(&[band, squared], &mut spectra, sh);
+    let one = |fft: &mut Fft2, scratch: &mut Scratch, t: &Template| {
+        correlate(fft, &spectra, t, (sw, sh), scratch)
+    };
+    let peaks: Vec<_> = match pool {
+        Some(pool) => pool.install(|| {
+            templates
+                .list
+                .par_iter()
+                .map_init(
+                    || (Fft2::new(sw, sh), Scratch::new(n)),
+                    |(fft, sc), t| one(fft, sc, t),
+                )
+                .collect()
+        }),
+        None => {
+            let mut scratch = Scratch::new(n);
+            templates
+                .list
+                .iter()
+                .map(|t| one(&mut fft, &mut scratch, t))
+                .collect()
+        }
+    };
     let mut best: Vec<Placement> = Vec::new();
     let mut placements = 0;
-    let mut scratch = Scratch::new(n);
-    for t in &templates.list {
-        let Some((score, elsewhere, at, scored)) =
-            correlate(&mut fft, &spectra, t, (sw, sh), &mut scratch)
-        else {
+    for (t, peak) in templates.list.iter().zip(peaks) {
+        let Some((score, elsewhere, at, scored)) = peak else {
             continue;
         };
         placements += scored;
@@ -480,7 +509,7 @@ mod tests {
         }];
         let templates = Templates::new(&refs, 320, 240);
         assert!(templates.len() > 0);
-        let p = search(&frame, &templates)[0];
+        let p = search(&frame, &templates, None)[0];
         assert!(p.score > 0.95, "{p:?}");
         assert!(
             (p.bbox[0] - 230.0).abs() <= 1.5 && (p.bbox[3] - 123.0).abs() <= 1.5,
@@ -522,7 +551,32 @@ mod tests {
             runway: [20.0, 12.0, 40.0, 28.0],
         }];
         let templates = Templates::new(&refs, 320, 240);
-        let p = search(&frame, &templates)[0];
+        let p = search(&frame, &templates, None)[0];
         assert!(p.score < 0.8, "{p:?}");
+    }
+
+    #[test]
+    fn a_thread_pool_gives_the_same_placements() {
+        let a = patch(60, 40, 1);
+        let b = image::imageops::resize(&a, 48, 32, image::imageops::FilterType::Triangle);
+        let frame = frame_with(&a, (150, 60), 320, 240);
+        let refs = [
+            SearchReference {
+                image: &a,
+                runway: [20.0, 12.0, 40.0, 28.0],
+            },
+            SearchReference {
+                image: &b,
+                runway: [16.0, 9.6, 32.0, 22.4],
+            },
+        ];
+        let templates = Templates::new(&refs, 320, 240);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let alone = search(&frame, &templates, None);
+        assert_eq!(alone.len(), 2);
+        assert_eq!(search(&frame, &templates, Some(&pool)), alone);
     }
 }
