@@ -259,7 +259,7 @@ const GUIDED_DISTANCE_SLACK: f32 = 1.25;
 /// same runway seen a moment later gives others. A past frame's points reach
 /// the present through the camera's rotation between the two attitudes
 /// (unmoved when neither frame has one: no telemetry); the translation is
-/// neglected. Measured on the runway corners 1 km out at 5 fps (session 8,
+/// neglected. Measured on the runway corners 1 km out at 5 fps (2026-12-15,
 /// before the mount was modelled):
 /// 0.7-2.2 px off two or three frames back on a straight approach, within RANSAC's
 /// threshold, but 1-4 px one frame back and 4-12 px two or three back in the
