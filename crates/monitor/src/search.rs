@@ -52,6 +52,13 @@ const MIN_GROW_PX: f64 = 8.0;
 /// template pixels: below these a correlation is noise.
 const MIN_SIDE_PX: u32 = 8;
 const MIN_TEXTURED_PX: usize = 40;
+/// A template is correlated with the frame downscaled by the largest factor
+/// (up to `LEVELS - 1` beyond the searched size's) that keeps its shorter
+/// side at least `LEVEL_SIDE_PX`: a large template has pixels to spare, and
+/// the FFT's cost goes with the frame's area. Small templates, the far
+/// runways, keep the searched size.
+const LEVELS: u32 = 3;
+const LEVEL_SIDE_PX: f64 = 24.0;
 /// A template larger than this fraction of the frame on either side is not
 /// tried: such a runway gives SIFT matches enough.
 const MAX_FRACTION: f64 = 0.5;
@@ -91,6 +98,8 @@ struct Template {
     reference: usize,
     /// Template pixels per reference pixel.
     scale: f64,
+    /// The pyramid level it is correlated on ([`Templates::levels`]).
+    level: usize,
     /// The template's top-left corner in the reference, reference pixels.
     origin: [f64; 2],
     /// The runway's box in the reference, reference pixels.
@@ -102,6 +111,9 @@ pub(crate) struct Templates {
     /// The frame's downscale and the searched size they were made for.
     factor: u32,
     size: (usize, usize),
+    /// Each pyramid level's downscale of the frame and its size; level 0 is
+    /// (`factor`, `size`).
+    levels: Vec<(u32, (usize, usize))>,
     list: Vec<Template>,
 }
 
@@ -117,12 +129,21 @@ impl Templates {
     /// Every reference at every scale that fits a frame of `width` × `height`.
     pub(crate) fn new(refs: &[SearchReference<'_>], width: u32, height: u32) -> Templates {
         let factor = search_factor(width);
+        let levels: Vec<_> = (factor..factor + LEVELS)
+            .map(|f| (f, ((width / f) as usize, (height / f) as usize)))
+            .take_while(|&(_, (w, h))| w > 0 && h > 0)
+            .collect();
         let size = ((width / factor) as usize, (height / factor) as usize);
         let mut list = Vec::new();
         for (i, r) in refs.iter().enumerate() {
-            list.extend(templates_of(r, i, factor, size));
+            list.extend(templates_of(r, i, &levels, size));
         }
-        Templates { factor, size, list }
+        Templates {
+            factor,
+            size,
+            levels,
+            list,
+        }
     }
 
     /// Whether these were made for a frame of this size.
@@ -150,13 +171,17 @@ fn scales() -> impl Iterator<Item = f64> {
 }
 
 /// The templates of reference `r` (library index `index`) for a frame
-/// downscaled by `factor` to `size`.
+/// downscaled by `levels[0]` to `size`, each on the coarsest of the `levels`
+/// that keeps it [`LEVEL_SIDE_PX`] across.
 fn templates_of(
     r: &SearchReference<'_>,
     index: usize,
-    factor: u32,
+    levels: &[(u32, (usize, usize))],
     size: (usize, usize),
 ) -> Vec<Template> {
+    let Some(&(factor, _)) = levels.first() else {
+        return Vec::new();
+    };
     let (rw, rh) = (r.image.width() as f64, r.image.height() as f64);
     let [x0, y0, x1, y1] = r.runway;
     let gx = ((x1 - x0) * GROW).max(MIN_GROW_PX);
@@ -187,11 +212,20 @@ fn templates_of(
         if tw < MIN_SIDE_PX || th < MIN_SIDE_PX || too_big {
             continue;
         }
+        let side = crop.width().min(crop.height()) as f64 * s;
+        let level = (0..levels.len())
+            .rev()
+            .find(|&l| side / levels[l].0 as f64 >= LEVEL_SIDE_PX)
+            .unwrap_or(0);
+        let k = s / levels[level].0 as f64;
+        let tw = ((crop.width() as f64 * k).round() as u32).max(1);
+        let th = ((crop.height() as f64 * k).round() as u32).max(1);
         let grey = resize(&crop, tw, th, FilterType::Triangle);
         let mask = resize(&textured, tw, th, FilterType::Triangle);
         if let Some(mut t) = template(&grey, &mask) {
             t.reference = index;
-            t.scale = k * factor as f64;
+            t.level = level;
+            t.scale = s;
             t.origin = [cx0, cy0];
             t.runway = r.runway;
             out.push(t);
@@ -247,6 +281,7 @@ fn template(grey: &GrayImage, mask: &GrayImage) -> Option<Template> {
         count: count as f32,
         reference: 0,
         scale: 1.0,
+        level: 0,
         origin: [0.0, 0.0],
         runway: [0.0; 4],
     })
@@ -282,43 +317,39 @@ pub(crate) fn search(
     pool: Option<&rayon::ThreadPool>,
 ) -> Vec<Placement> {
     let (w, h) = frame.dimensions();
-    let f = templates.factor;
-    let grey = gray_crop(frame, 0, 0, w, h, f);
-    let (sw, sh) = (grey.width() as usize, grey.height() as usize);
-    if (sw, sh) != templates.size || sw == 0 || sh == 0 {
+    if !templates.fit(w, h) {
         return Vec::new();
     }
-    let raw: Vec<f32> = grey.as_raw().iter().map(|&v| v as f32).collect();
-    let fine = blur(&raw, sw, sh, FINE_SIGMA);
-    let coarse = blur(&raw, sw, sh, BAND_SIGMA);
-    let band: Vec<f32> = fine.iter().zip(&coarse).map(|(a, b)| a - b).collect();
-    let squared: Vec<f32> = band.iter().map(|v| v * v).collect();
-    let mut fft = Fft2::new(sw, sh);
-    let n = sw * sh;
-    let zero = Complex32::new(0.0, 0.0);
-    let mut spectra = vec![vec![zero; n], vec![zero; n]];
-    fft.forward_real_rows_t(&[band, squared], &mut spectra, sh);
-    let one = |fft: &mut Fft2, scratch: &mut Scratch, t: &Template| {
-        correlate(fft, &spectra, t, (sw, sh), scratch)
+    let levels: Vec<Level> = templates
+        .levels
+        .iter()
+        .map(|&(f, _)| Level::new(frame, f))
+        .collect();
+    // One transform and one set of buffers per level, per thread.
+    let kit = || -> Vec<(Fft2, Scratch)> {
+        let new = |l: &Level| {
+            (
+                Fft2::new(l.size.0, l.size.1),
+                Scratch::new(l.size.0 * l.size.1),
+            )
+        };
+        levels.iter().map(new).collect()
+    };
+    let one = |kit: &mut Vec<(Fft2, Scratch)>, t: &Template| {
+        let ((fft, scratch), level) = (kit.get_mut(t.level)?, levels.get(t.level)?);
+        correlate(fft, &level.spectra, t, level.size, scratch)
     };
     let peaks: Vec<_> = match pool {
         Some(pool) => pool.install(|| {
             templates
                 .list
                 .par_iter()
-                .map_init(
-                    || (Fft2::new(sw, sh), Scratch::new(n)),
-                    |(fft, sc), t| one(fft, sc, t),
-                )
+                .map_init(kit, |k, t| one(k, t))
                 .collect()
         }),
         None => {
-            let mut scratch = Scratch::new(n);
-            templates
-                .list
-                .iter()
-                .map(|t| one(&mut fft, &mut scratch, t))
-                .collect()
+            let mut k = kit();
+            templates.list.iter().map(|t| one(&mut k, t)).collect()
         }
     };
     let mut best: Vec<Placement> = Vec::new();
@@ -333,7 +364,8 @@ pub(crate) fn search(
             continue;
         }
         let k = t.scale;
-        let shift = |p: usize, o: f64| (p as f64 - k / f as f64 * o) * f as f64;
+        let f = templates.levels[t.level].0 as f64;
+        let shift = |p: usize, o: f64| (p as f64 - k / f * o) * f;
         let (tx, ty) = (shift(at.0, t.origin[0]), shift(at.1, t.origin[1]));
         let r = t.runway;
         let placed = Placement {
@@ -354,6 +386,34 @@ pub(crate) fn search(
         b.placements = placements;
     }
     best
+}
+
+/// The frame at one pyramid level: its size, and the spectra (transposed
+/// layout) of its band-pass and of that squared.
+struct Level {
+    size: (usize, usize),
+    spectra: Vec<Vec<Complex32>>,
+}
+
+impl Level {
+    /// `frame` downscaled by `factor`, band-passed and transformed.
+    fn new(frame: &image::RgbImage, factor: u32) -> Level {
+        let (w, h) = frame.dimensions();
+        let grey = gray_crop(frame, 0, 0, w, h, factor);
+        let (sw, sh) = (grey.width() as usize, grey.height() as usize);
+        let raw: Vec<f32> = grey.as_raw().iter().map(|&v| v as f32).collect();
+        let fine = blur(&raw, sw, sh, FINE_SIGMA);
+        let coarse = blur(&raw, sw, sh, BAND_SIGMA);
+        let band: Vec<f32> = fine.iter().zip(&coarse).map(|(a, b)| a - b).collect();
+        let squared: Vec<f32> = band.iter().map(|v| v * v).collect();
+        let zero = Complex32::new(0.0, 0.0);
+        let mut spectra = vec![vec![zero; sw * sh]; 2];
+        Fft2::new(sw, sh).forward_real_rows_t(&[band, squared], &mut spectra, sh);
+        Level {
+            size: (sw, sh),
+            spectra,
+        }
+    }
 }
 
 /// Buffers one template's correlation reuses.
@@ -526,6 +586,27 @@ mod tests {
             "{x} {y}"
         );
         assert!((p.map[0][0] - 1.0).abs() < 0.08, "{p:?}");
+    }
+
+    #[test]
+    fn a_large_template_is_found_on_a_coarser_level() {
+        let reference = patch(150, 100, 2);
+        let frame = frame_with(&reference, (301, 157), 640, 480);
+        let refs = [SearchReference {
+            image: &reference,
+            runway: [50.0, 30.0, 100.0, 70.0],
+        }];
+        let templates = Templates::new(&refs, 640, 480);
+        assert!(templates.list.iter().any(|t| t.level > 0));
+        assert!(templates.list.iter().any(|t| t.level == 0));
+        let p = search(&frame, &templates, None)[0];
+        assert!(p.score > 0.9, "{p:?}");
+        assert!((p.map[0][0] - 1.0).abs() < 0.08, "{p:?}");
+        // The runway box lands where it was pasted, within a coarse pixel.
+        let want = [351.0, 187.0, 401.0, 227.0];
+        for (got, want) in p.bbox.iter().zip(want) {
+            assert!((got - want).abs() <= 4.0, "{p:?}");
+        }
     }
 
     #[test]
