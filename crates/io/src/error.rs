@@ -59,6 +59,40 @@ pub enum IoError {
         /// Height from the camera file.
         expected_height: u32,
     },
+    /// An image larger than the decoded-size limit (checked before decoding).
+    #[error("{}: image is {width}x{height} pixels ({}), over the decoded-size limit of {} \
+             (`run.max_image_megapixels`)", .path.display(), megapixels(u64::from(*.width) * u64::from(*.height)),
+             megapixels(*.max_pixels))]
+    ImageTooLarge {
+        /// The image file.
+        path: PathBuf,
+        /// Its width.
+        width: u32,
+        /// Its height.
+        height: u32,
+        /// The limit, in pixels.
+        max_pixels: u64,
+    },
+}
+
+fn megapixels(pixels: u64) -> String {
+    if pixels >= 100_000 {
+        format!("{:.1} Mpx", pixels as f64 / 1e6)
+    } else {
+        format!("{pixels} px")
+    }
+}
+
+/// Longest value echoed in a message, in characters; longer ones are cut
+/// and end in `…`.
+pub const MAX_ECHO_CHARS: usize = 80;
+
+/// `s` as echoed in a message: at most [`MAX_ECHO_CHARS`] characters.
+pub(crate) fn clip(s: &str) -> std::borrow::Cow<'_, str> {
+    match s.char_indices().nth(MAX_ECHO_CHARS) {
+        None => s.into(),
+        Some((at, _)) => format!("{}…", &s[..at]).into(),
+    }
 }
 
 fn field_message(path: &Path, line: usize, field: &str, message: &str) -> String {

@@ -4,11 +4,12 @@
 //! Values are checked one by one so that a message can name the field and,
 //! found by searching the text, the line it is on.
 
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 use serde_json::{Map, Value};
 
-use crate::error::IoError;
+use crate::error::{clip, IoError};
+use crate::images::{decode_image, ImageLimits};
 use crate::types::{Camera, GeoPoint, ReferenceEntry, References, Runway, ScenarioInfo};
 
 /// A JSON file held as text (for line numbers) and as a value.
@@ -155,8 +156,10 @@ impl<'a> Obj<'a> {
         self.map.get(key).filter(|v| !v.is_null())
     }
 
+    /// The value of a required key; `null` is returned as it is, for the
+    /// caller's type check to name ("expected a number, found null").
     fn require(&self, key: &str) -> Result<&'a Value, IoError> {
-        self.get(key).ok_or_else(|| {
+        self.map.get(key).ok_or_else(|| {
             IoError::field(
                 &self.doc.path,
                 line_at(&self.doc.text, self.base),
@@ -199,7 +202,10 @@ impl<'a> Obj<'a> {
             Some(n) if n > 0 && n <= u64::from(u32::MAX) => Ok(n as u32),
             _ => Err(self.err(
                 key,
-                format!("expected a whole number of pixels > 0, found {v}"),
+                format!(
+                    "expected a whole number of pixels > 0, found {}",
+                    clip(&v.to_string())
+                ),
             )),
         }
     }
@@ -372,8 +378,14 @@ fn parse_references(path: &Path) -> Result<(References, Vec<usize>), IoError> {
         let file = match e.string("file")? {
             Some(f) if !f.trim().is_empty() => f,
             Some(_) => return Err(e.err("file", "empty file name")),
+            None if map.contains_key("file") => {
+                return Err(e.err("file", "expected a file name, found null"))
+            }
             None => return Err(e.err("file", "missing")),
         };
+        if let Some(why) = leaves_refs(&file) {
+            return Err(e.err("file", format!("`{}` {why}", clip(&file))));
+        }
         let distance_m = e.opt_num("distance_m")?.unwrap_or(-1.0);
         let corners = match e.get("corners") {
             None => None,
@@ -387,6 +399,22 @@ fn parse_references(path: &Path) -> Result<(References, Vec<usize>), IoError> {
         lines.push(line_at(&doc.text, base));
     }
     Ok((References { references: refs }, lines))
+}
+
+/// Why the reference file name `file` would lead out of `refs/`, if it does:
+/// an absolute path or a `..` component (checked on the text, before any
+/// file is opened).
+fn leaves_refs(file: &str) -> Option<&'static str> {
+    let p = Path::new(file);
+    if p.has_root() || p.is_absolute() {
+        return Some("is an absolute path: reference images must lie inside refs/");
+    }
+    if p.components()
+        .any(|c| matches!(c, Component::ParentDir | Component::Prefix(_)))
+    {
+        return Some("leads out of refs/ (`..`): reference images must lie inside refs/");
+    }
+    None
 }
 
 fn corners_of(e: &Obj, v: &Value) -> Result<[[f64; 2]; 4], IoError> {
@@ -418,7 +446,10 @@ fn corners_of(e: &Obj, v: &Value) -> Result<[[f64; 2]; 4], IoError> {
         out[k] = ok.ok_or_else(|| {
             e.err(
                 "corners",
-                format!("point {k} is not a pair of numbers [u, v]: {p}"),
+                format!(
+                    "point {k} is not a pair of numbers [u, v]: {}",
+                    clip(&p.to_string())
+                ),
             )
         })?;
     }
@@ -426,39 +457,20 @@ fn corners_of(e: &Obj, v: &Value) -> Result<[[f64; 2]; 4], IoError> {
 }
 
 /// Reads `refs_dir/references.json` and checks that every listed image
-/// exists and decodes.
+/// lies inside `refs_dir`, exists and decodes within the default
+/// [`ImageLimits`].
 pub fn read_references(refs_dir: &Path) -> Result<References, IoError> {
+    read_references_with(refs_dir, &ImageLimits::default())
+}
+
+/// As [`read_references`], with every image within `limits`.
+pub fn read_references_with(refs_dir: &Path, limits: &ImageLimits) -> Result<References, IoError> {
     let path = refs_dir.join("references.json");
     let (refs, lines) = parse_references(&path)?;
     for (i, r) in refs.references.iter().enumerate() {
-        let img = refs_dir.join(&r.file);
         let line = lines.get(i).copied().unwrap_or(0);
-        let field = format!("references[{i}].file");
-        let reader = image::ImageReader::open(&img)
-            .map_err(|e| {
-                IoError::field(
-                    &path,
-                    line,
-                    field.clone(),
-                    format!("{}: {e}", img.display()),
-                )
-            })?
-            .with_guessed_format()
-            .map_err(|e| {
-                IoError::field(
-                    &path,
-                    line,
-                    field.clone(),
-                    format!("{}: {e}", img.display()),
-                )
-            })?;
-        reader.decode().map_err(|e| {
-            IoError::field(
-                &path,
-                line,
-                field.clone(),
-                format!("{}: cannot decode image: {e}", img.display()),
-            )
+        decode_image(&refs_dir.join(&r.file), limits).map_err(|e| {
+            IoError::field(&path, line, format!("references[{i}].file"), e.to_string())
         })?;
     }
     Ok(refs)
@@ -525,10 +537,15 @@ pub fn read_scenario_info(path: &Path) -> Result<ScenarioInfo, IoError> {
     };
     let seed = match o.get("seed") {
         None => None,
-        Some(v) => Some(
-            v.as_u64()
-                .ok_or_else(|| o.err("seed", format!("expected a whole number ≥ 0, found {v}")))?,
-        ),
+        Some(v) => Some(v.as_u64().ok_or_else(|| {
+            o.err(
+                "seed",
+                format!(
+                    "expected a whole number ≥ 0, found {}",
+                    clip(&v.to_string())
+                ),
+            )
+        })?),
     };
     Ok(ScenarioInfo {
         label,

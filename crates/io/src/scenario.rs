@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use image::RgbImage;
 
 use crate::error::IoError;
-use crate::json::{read_camera, read_references, read_runway, scenario_info_for_dir};
+use crate::images::{decode_checked, ImageLimits};
+use crate::json::{read_camera, read_references_with, read_runway, scenario_info_for_dir};
 use crate::tables::read_telemetry;
 use crate::types::{Camera, References, Runway, ScenarioInfo, TelemetryRow};
 
@@ -55,9 +56,19 @@ pub fn list_frames(frames_dir: &Path) -> Result<Vec<PathBuf>, IoError> {
     for entry in rd {
         let entry = entry.map_err(|e| IoError::file(frames_dir, e))?;
         let p = entry.path();
-        if p.is_file() && is_image(&p) {
-            files.push(p);
+        if !is_image(&p) {
+            continue;
         }
+        if p.is_dir() {
+            return Err(IoError::format(&p, "is a directory, not a frame image"));
+        }
+        if !p.is_file() {
+            return Err(IoError::format(
+                &p,
+                "is not a regular file (a broken link?), not a frame image",
+            ));
+        }
+        files.push(p);
     }
     if files.is_empty() {
         return Err(IoError::format(frames_dir, "no PNG or JPEG frames"));
@@ -90,21 +101,29 @@ pub fn list_frames(frames_dir: &Path) -> Result<Vec<PathBuf>, IoError> {
     Ok(files)
 }
 
-/// Reads an image as RGB and checks its size against the camera.
+/// Reads an image as RGB and checks its size against the camera, within the
+/// default [`ImageLimits`].
 pub fn load_image_checked(
     path: &Path,
     camera: &Camera,
     camera_path: &Path,
 ) -> Result<RgbImage, IoError> {
-    let img = image::ImageReader::open(path)
-        .map_err(|e| IoError::file(path, e))?
-        .with_guessed_format()
-        .map_err(|e| IoError::file(path, e))?
-        .decode()
-        .map_err(|e| IoError::format(path, format!("cannot decode image: {e}")))?
-        .into_rgb8();
-    check_size(path, img.width(), img.height(), camera, camera_path)?;
-    Ok(img)
+    load_image_limited(path, camera, camera_path, &ImageLimits::default())
+}
+
+/// Reads an image as RGB: its size (from the header, before decoding) must
+/// be within `limits` and equal the camera's; a truncated JPEG is an error.
+pub fn load_image_limited(
+    path: &Path,
+    camera: &Camera,
+    camera_path: &Path,
+    limits: &ImageLimits,
+) -> Result<RgbImage, IoError> {
+    let bytes = std::fs::read(path).map_err(|e| IoError::file(path, e))?;
+    let img = decode_checked(path, &bytes, limits, |w, h| {
+        check_size(path, w, h, camera, camera_path)
+    })?;
+    Ok(img.into_rgb8())
 }
 
 fn check_size(
@@ -134,6 +153,11 @@ impl Scenario {
     /// (every frame image's size must match `camera.json`), and
     /// `scenario.json` or the directory name for the label.
     pub fn open(dir: &Path) -> Result<Scenario, IoError> {
+        Self::open_with(dir, &ImageLimits::default())
+    }
+
+    /// As [`Scenario::open`], with every reference and frame image within `limits`.
+    pub fn open_with(dir: &Path, limits: &ImageLimits) -> Result<Scenario, IoError> {
         if !dir.is_dir() {
             return Err(IoError::file(
                 dir,
@@ -148,7 +172,7 @@ impl Scenario {
         } else {
             None
         };
-        let references = read_references(&dir.join("refs"))?;
+        let references = read_references_with(&dir.join("refs"), limits)?;
         let telemetry_path = dir.join("telemetry.csv");
         let telemetry = if telemetry_path.exists() {
             Some(read_telemetry(&telemetry_path)?)
@@ -162,6 +186,7 @@ impl Scenario {
             for f in &files {
                 let (w, h) = image::image_dimensions(f)
                     .map_err(|e| IoError::format(f, format!("cannot read image: {e}")))?;
+                limits.check(f, w, h)?;
                 check_size(f, w, h, &camera, &camera_path)?;
             }
             if let Some(t) = &telemetry {

@@ -9,7 +9,7 @@ use std::fs::File;
 use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
-use crate::error::IoError;
+use crate::error::{clip, IoError};
 use crate::types::{Decision, PoseEstimate, ResultRow, Source, TelemetryRow, TruthRow};
 
 /// Columns of `telemetry.csv`, in the order the writer uses.
@@ -56,6 +56,24 @@ pub const POSE_COLUMNS: [&str; 4] = [
     "pose_height_m",
     "pose_glide_dev_deg",
 ];
+
+/// Lowest plausible `alt_m` in `telemetry.csv`, metres: the lowest land
+/// (the Dead Sea shore, about −430 m) with a margin.
+pub const MIN_ALT_M: f64 = -500.0;
+/// Highest plausible `alt_m`, metres: above the service ceiling of any
+/// fixed-wing UAV that lands on a runway (high-altitude ones reach 20 km).
+pub const MAX_ALT_M: f64 = 20_000.0;
+/// Largest `|roll_deg|`: a roll angle lies within ±180°.
+pub const MAX_ROLL_DEG: f64 = 180.0;
+/// Largest `|pitch_deg|`: a pitch angle lies within ±90°.
+pub const MAX_PITCH_DEG: f64 = 90.0;
+/// Largest `|heading_deg|` and `|track_deg|`: both 0..360° and ±180° are in
+/// use, so anything within one turn either way.
+pub const MAX_HEADING_DEG: f64 = 360.0;
+/// Fastest plausible `ground_speed_mps`: the speed of sound at sea level
+/// (343 m/s) with a margin; no UAV approaches a runway near it. A ground
+/// speed is a magnitude, never negative.
+pub const MAX_GROUND_SPEED_MPS: f64 = 350.0;
 
 /// A parsed CSV file: its column index and its records with their line numbers.
 struct Table {
@@ -204,12 +222,34 @@ impl Cell<'_> {
         }
         let v: f64 = s
             .parse()
-            .map_err(|_| self.err(field, format!("not a number: `{s}`")))?;
+            .map_err(|_| self.err(field, format!("not a number: `{}`", clip(s))))?;
         if v.is_nan() {
             return Err(self.err(field, "NaN is not allowed"));
         }
         if !v.is_finite() {
-            return Err(self.err(field, format!("not finite: `{s}`")));
+            return Err(self.err(field, format!("not finite: `{}`", clip(s))));
+        }
+        Ok(v)
+    }
+
+    /// A number within `lo..=hi`; `what` names the quantity and its unit in
+    /// the message.
+    fn bounded(
+        &self,
+        ix: usize,
+        field: &str,
+        (lo, hi): (f64, f64),
+        what: &str,
+    ) -> Result<f64, IoError> {
+        let v = self.num(ix, field)?;
+        if !(lo..=hi).contains(&v) {
+            return Err(self.err(
+                field,
+                format!(
+                    "{what} `{}` is outside {lo}..{hi} (implausible)",
+                    clip(self.raw(ix))
+                ),
+            ));
         }
         Ok(v)
     }
@@ -229,15 +269,22 @@ impl Cell<'_> {
             if s.is_empty() {
                 self.err(field, "empty value")
             } else {
-                self.err(field, format!("expected a whole number ≥ 0, found `{s}`"))
+                self.err(
+                    field,
+                    format!("expected a whole number ≥ 0, found `{}`", clip(s)),
+                )
             }
         })
     }
 
     fn int(&self, ix: usize, field: &str) -> Result<i64, IoError> {
         let s = self.raw(ix);
-        s.parse::<i64>()
-            .map_err(|_| self.err(field, format!("expected a whole number, found `{s}`")))
+        s.parse::<i64>().map_err(|_| {
+            self.err(
+                field,
+                format!("expected a whole number, found `{}`", clip(s)),
+            )
+        })
     }
 
     /// An optional count: empty or -1 means none.
@@ -249,7 +296,7 @@ impl Cell<'_> {
         s.parse::<usize>().map(Some).map_err(|_| {
             self.err(
                 field,
-                format!("expected a whole number ≥ 0 or -1, found `{s}`"),
+                format!("expected a whole number ≥ 0 or -1, found `{}`", clip(s)),
             )
         })
     }
@@ -276,14 +323,17 @@ impl Cell<'_> {
         match self.raw(ix) {
             "1" | "true" | "True" | "TRUE" => Ok(true),
             "0" | "false" | "False" | "FALSE" => Ok(false),
-            s => Err(self.err(field, format!("expected 0 or 1, found `{s}`"))),
+            s => Err(self.err(field, format!("expected 0 or 1, found `{}`", clip(s)))),
         }
     }
 
     fn lat(&self, ix: usize, field: &str) -> Result<f64, IoError> {
         let v = self.num(ix, field)?;
         if !(-90.0..=90.0).contains(&v) {
-            return Err(self.err(field, format!("latitude {v} is outside ±90°")));
+            return Err(self.err(
+                field,
+                format!("latitude {} is outside ±90°", clip(self.raw(ix))),
+            ));
         }
         Ok(v)
     }
@@ -291,7 +341,10 @@ impl Cell<'_> {
     fn lon(&self, ix: usize, field: &str) -> Result<f64, IoError> {
         let v = self.num(ix, field)?;
         if !(-180.0..=180.0).contains(&v) {
-            return Err(self.err(field, format!("longitude {v} is outside ±180°")));
+            return Err(self.err(
+                field,
+                format!("longitude {} is outside ±180°", clip(self.raw(ix))),
+            ));
         }
         Ok(v)
     }
@@ -422,19 +475,7 @@ pub fn parse_telemetry<R: Read>(reader: R, path: &Path) -> Result<Vec<TelemetryR
             out.last().map(|r| r.frame),
             Sequence::FromZero,
         )?;
-        let row = TelemetryRow {
-            frame,
-            time_s: c.num(ix[1], "time_s")?,
-            lat_deg: c.lat(ix[2], "lat_deg")?,
-            lon_deg: c.lon(ix[3], "lon_deg")?,
-            alt_m: c.num(ix[4], "alt_m")?,
-            roll_deg: c.num(ix[5], "roll_deg")?,
-            pitch_deg: c.num(ix[6], "pitch_deg")?,
-            heading_deg: c.num(ix[7], "heading_deg")?,
-            ground_speed_mps: c.num(ix[8], "ground_speed_mps")?,
-            track_deg: c.num(ix[9], "track_deg")?,
-            landing_active: c.flag(ix[10], "landing_active")?,
-        };
+        let row = telemetry_row(&c, frame, &ix)?;
         if let Some(p) = out.last() {
             if row.time_s < p.time_s {
                 return Err(c.err(
@@ -446,6 +487,38 @@ pub fn parse_telemetry<R: Read>(reader: R, path: &Path) -> Result<Vec<TelemetryR
         out.push(row);
     }
     Ok(out)
+}
+
+/// One telemetry row, every value checked to be finite and plausible (see
+/// [`MIN_ALT_M`] and the other bounds); lat and lon both 0 is "no fix".
+fn telemetry_row(c: &Cell, frame: u64, ix: &[usize; 11]) -> Result<TelemetryRow, IoError> {
+    let (lat_deg, lon_deg) = (c.lat(ix[2], "lat_deg")?, c.lon(ix[3], "lon_deg")?);
+    if lat_deg == 0.0 && lon_deg == 0.0 {
+        return Err(c.err(
+            "lat_deg",
+            "lat_deg and lon_deg are both 0: no fix, not a position",
+        ));
+    }
+    let angle =
+        |k: usize, name: &str, max: f64, what: &str| c.bounded(ix[k], name, (-max, max), what);
+    Ok(TelemetryRow {
+        frame,
+        time_s: c.num(ix[1], "time_s")?,
+        lat_deg,
+        lon_deg,
+        alt_m: c.bounded(ix[4], "alt_m", (MIN_ALT_M, MAX_ALT_M), "altitude (m)")?,
+        roll_deg: angle(5, "roll_deg", MAX_ROLL_DEG, "roll (°)")?,
+        pitch_deg: angle(6, "pitch_deg", MAX_PITCH_DEG, "pitch (°)")?,
+        heading_deg: angle(7, "heading_deg", MAX_HEADING_DEG, "heading (°)")?,
+        ground_speed_mps: c.bounded(
+            ix[8],
+            "ground_speed_mps",
+            (0.0, MAX_GROUND_SPEED_MPS),
+            "ground speed (m/s)",
+        )?,
+        track_deg: angle(9, "track_deg", MAX_HEADING_DEG, "track (°)")?,
+        landing_active: c.flag(ix[10], "landing_active")?,
+    })
 }
 
 /// Reads `truth.csv`. Frames must run 0, 1, 2, …; -1 boxes read as `None`.
@@ -511,7 +584,7 @@ fn parse_source(c: &Cell, ix: usize) -> Result<Source, IoError> {
         "none" => Ok(Source::None),
         s => Err(c.err(
             "source",
-            format!("expected detect, track or none, found `{s}`"),
+            format!("expected detect, track or none, found `{}`", clip(s)),
         )),
     }
 }
@@ -523,7 +596,7 @@ fn parse_decision(c: &Cell, ix: usize) -> Result<Decision, IoError> {
         "ABORT" => Ok(Decision::Abort),
         s => Err(c.err(
             "decision",
-            format!("expected STANDBY, LAND or ABORT, found `{s}`"),
+            format!("expected STANDBY, LAND or ABORT, found `{}`", clip(s)),
         )),
     }
 }
