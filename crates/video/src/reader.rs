@@ -375,6 +375,43 @@ fn to_rgb(yuv: &openh264::decoder::DecodedYUV<'_>) -> Option<RgbImage> {
     RgbImage::from_raw(u32::try_from(w).ok()?, u32::try_from(h).ok()?, buf)
 }
 
+/// Box types an MP4 (or QuickTime) file may begin with: normally `ftyp`; files
+/// without one (tolerated) start with their media, index or padding.
+const FIRST_BOXES: [&[u8; 4]; 11] = [
+    b"ftyp", b"styp", b"moov", b"mdat", b"free", b"skip", b"wide", b"pnot", b"uuid", b"pdin",
+    b"junk",
+];
+
+/// An error unless the file begins with a box an MP4 begins with: a text
+/// file named `.mp4` is "not an MP4", not a truncated one.
+fn check_mp4_start(path: &Path, r: &mut BufReader<File>, file_len: u64) -> Result<(), VideoError> {
+    let mut hdr = [0u8; 8];
+    if file_len >= 8 {
+        r.seek(SeekFrom::Start(0))
+            .and_then(|_| r.read_exact(&mut hdr))
+            .map_err(|e| container_err(path, format!("box header at byte 0: {e}")))?;
+        if FIRST_BOXES.iter().any(|b| hdr[4..] == b[..]) {
+            return Ok(());
+        }
+    }
+    let start: String = hdr[..(file_len.min(8) as usize)]
+        .iter()
+        .map(|&b| {
+            if b.is_ascii_graphic() || b == b' ' {
+                b as char
+            } else {
+                '?'
+            }
+        })
+        .collect();
+    Err(container_err(
+        path,
+        format!(
+            "not an MP4 file: no ftyp box at the start (the file is {file_len} bytes and begins with `{start}`)"
+        ),
+    ))
+}
+
 /// Reads the top-level boxes of the file and returns the bytes of its `ftyp` and
 /// `moov` boxes, concatenated. Errors name what is missing.
 fn top_level_index(
@@ -387,6 +424,7 @@ fn top_level_index(
     let mut moov: Option<(Vec<u8>, u64)> = None;
     let mut truncated_box: Option<String> = None;
     let mut fragmented = false;
+    check_mp4_start(path, r, file_len)?;
     let read_at = |r: &mut BufReader<File>, at: u64, buf: &mut [u8]| -> std::io::Result<()> {
         r.seek(SeekFrom::Start(at))?;
         r.read_exact(buf)

@@ -193,3 +193,28 @@ fn damaged_index_bytes_give_errors_not_panics() {
     eprintln!("damaged index: {opened} opened, {failed} refused with an error");
     assert!(failed > 0);
 }
+
+#[test]
+fn a_file_that_is_not_an_mp4_says_so() {
+    let dir = temp_dir("not-mp4");
+    let path = dir.join("notes.mp4");
+    std::fs::write(
+        &path,
+        "hello world, this is a text file and no video at all\n".repeat(50),
+    )
+    .unwrap();
+    let msg = VideoReader::open(&path)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(msg.contains("notes.mp4"), "{msg}");
+    assert!(msg.contains("not an MP4") && msg.contains("ftyp"), "{msg}");
+    assert!(!msg.contains("truncated"), "{msg}");
+    // An empty file too.
+    std::fs::write(&path, b"").unwrap();
+    let msg = VideoReader::open(&path)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(msg.contains("not an MP4"), "{msg}");
+}
