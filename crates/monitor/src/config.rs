@@ -31,12 +31,13 @@ pub struct Config {
     pub telemetry: TelemetryConfig,
     /// Vision-only position relative to the runway from each detected polygon.
     pub pose: PoseConfig,
-    /// How the frames relate to each other (a video, or independent stills).
+    /// How the frames relate to each other (a video, or independent stills)
+    /// and the decoded-size limit of the run's images.
     pub run: RunConfig,
 }
 
-/// How the frames of a run relate to each other.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+/// How the frames of a run relate to each other, and how large its images may be.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RunConfig {
     /// Every frame is an independent image (photographs seconds apart, a
@@ -44,6 +45,26 @@ pub struct RunConfig {
     /// track, keyframe, pooled matches or prior; SIFT runs on the whole frame
     /// at its full size. The decision counter still runs over the frames.
     pub stills: bool,
+    /// The decoded-size limit for frames and references, in megapixels
+    /// (width × height / 10⁶), checked on the file's header before decoding:
+    /// a larger image is an error naming it, its size and the limit.
+    pub max_image_megapixels: f64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            stills: false,
+            max_image_megapixels: glidepath_io::DEFAULT_MAX_IMAGE_PIXELS as f64 / 1e6,
+        }
+    }
+}
+
+impl RunConfig {
+    /// The image limits `max_image_megapixels` stands for.
+    pub fn image_limits(&self) -> glidepath_io::ImageLimits {
+        glidepath_io::ImageLimits::megapixels(self.max_image_megapixels)
+    }
 }
 
 /// The vision-only pose estimate (position relative to the runway, glide-path
@@ -328,6 +349,11 @@ impl Config {
             "must be >= 1",
         )?;
         check(d.max_roi_px >= 64, "detect.max_roi_px", "must be >= 64")?;
+        check(
+            self.run.max_image_megapixels > 0.0 && self.run.max_image_megapixels <= 1e4,
+            "run.max_image_megapixels",
+            "must be in (0, 10000]",
+        )?;
         check(t.max_box_px >= 16, "track.max_box_px", "must be >= 16")?;
         check(
             t.planar_min_inliers >= 4,
@@ -990,6 +1016,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("track.refine_every"), "{err}");
+        let err = Config::from_toml_str("[run]\nmax_image_megapixels = 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("run.max_image_megapixels"), "{err}");
         let err = Config::from_toml_str("[track]\nplanar_refine_on_scale = 0.9\n")
             .unwrap_err()
             .to_string();

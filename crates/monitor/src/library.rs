@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use glidepath_features::{Features, KeyPoint, Sift, SiftParams};
-use glidepath_io::{ReferenceEntry, References};
+use glidepath_io::{decode_image_bytes, ImageLimits, ReferenceEntry, References};
 use image::GrayImage;
 
 use crate::geometry::{is_convex, Quad};
@@ -72,18 +72,21 @@ impl ReferenceLibrary {
         refs: &References,
         params: &SiftParams,
     ) -> Result<ReferenceLibrary, MonitorError> {
-        Self::load_with_cache(refs_dir, refs, params, false)
+        Self::load_with_cache(refs_dir, refs, params, false, &ImageLimits::default())
     }
 
     /// As [`ReferenceLibrary::load`], reading and writing a feature cache in
     /// `refs_dir/.glidepath-cache/` keyed by the file's bytes, the SIFT source
     /// ([`glidepath_features::SIFT_FINGERPRINT`]) and the SIFT options
-    /// when `cache` is true (an unwritable directory just disables it).
+    /// when `cache` is true (an unwritable directory just disables it). An
+    /// image over `limits` (see `run.max_image_megapixels`) is a problem, left
+    /// out undecoded.
     pub fn load_with_cache(
         refs_dir: &Path,
         refs: &References,
         params: &SiftParams,
         cache: bool,
+        limits: &ImageLimits,
     ) -> Result<ReferenceLibrary, MonitorError> {
         let mut images = Vec::new();
         let mut problems = Vec::new();
@@ -98,13 +101,10 @@ impl ReferenceLibrary {
                 }
             };
             // Grey with the frames' weights (BT.601, as OpenCV), not `image`'s Rec. 709.
-            let img = match image::load_from_memory(&bytes) {
+            let img = match decode_image_bytes(&path, &bytes, limits) {
                 Ok(im) => glidepath_features::rgb_to_gray(&im.to_rgb8()),
                 Err(err) => {
-                    problems.push(format!(
-                        "reference {i} ({}): cannot decode: {err}",
-                        path.display()
-                    ));
+                    problems.push(format!("reference {i}: {err}"));
                     continue;
                 }
             };
@@ -433,5 +433,31 @@ mod tests {
                 .unwrap_err()
                 .to_string();
         assert!(err.contains("nope.png"), "{err}");
+    }
+
+    #[test]
+    fn an_image_over_the_size_limit_is_named_and_not_decoded() {
+        let dir = std::env::temp_dir().join(format!("gp-lib-limit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).ok();
+        let img = GrayImage::from_fn(64, 48, |x, y| image::Luma([((x * 7 + y * 13) % 255) as u8]));
+        assert!(img.save(dir.join("r.png")).is_ok());
+        let refs = References {
+            references: vec![ReferenceEntry {
+                file: "r.png".into(),
+                distance_m: -1.0,
+                corners: None,
+            }],
+        };
+        let limits = ImageLimits { max_pixels: 1000 };
+        let err =
+            ReferenceLibrary::load_with_cache(&dir, &refs, &SiftParams::default(), false, &limits)
+                .map(|_| ())
+                .unwrap_err()
+                .to_string();
+        assert!(
+            err.contains("r.png") && err.contains("64x48") && err.contains("limit"),
+            "{err}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
