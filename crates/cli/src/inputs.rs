@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use glidepath_io::{
-    read_camera, read_references, read_runway, Camera, FrameSource, References, Runway, Scenario,
-    TelemetryRow,
+    read_camera, read_references_with, read_runway, Camera, FrameSource, ImageLimits, References,
+    Runway, Scenario, TelemetryRow,
 };
 use glidepath_monitor::Config;
 
@@ -59,6 +59,48 @@ pub struct Inputs {
     pub telemetry: Option<Vec<TelemetryRow>>,
     /// The frames: `--video`, or the scenario's; None without either.
     pub frames: Option<FrameSource>,
+    /// Every file the run reads, each with what it is (for refusing an
+    /// output path that is one of them).
+    pub files: Vec<(PathBuf, String)>,
+}
+
+/// The files of `refs` in `refs_dir`, with references.json.
+fn reference_files(refs_dir: &Path, refs: &References) -> Vec<(PathBuf, String)> {
+    let mut out = vec![(
+        refs_dir.join("references.json"),
+        "the references' references.json".to_string(),
+    )];
+    for (i, r) in refs.references.iter().enumerate() {
+        out.push((refs_dir.join(&r.file), format!("reference {i}")));
+    }
+    out
+}
+
+/// The files a scenario directory holds (`truth.csv` too: it is the scenario's).
+fn scenario_files(dir: &Path, frames: &FrameSource) -> Vec<(PathBuf, String)> {
+    let mut out: Vec<(PathBuf, String)> = [
+        "camera.json",
+        "runway.json",
+        "telemetry.csv",
+        "scenario.json",
+        "truth.csv",
+    ]
+    .iter()
+    .map(|f| (dir.join(f), format!("the scenario's {f}")))
+    .collect();
+    out.extend(frame_files(frames));
+    out
+}
+
+fn frame_files(frames: &FrameSource) -> Vec<(PathBuf, String)> {
+    match frames {
+        FrameSource::Images(paths) => paths
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.clone(), format!("frame {i}")))
+            .collect(),
+        FrameSource::Video(v) => vec![(v.clone(), "the video".to_string())],
+    }
 }
 
 impl ScenarioArgs {
@@ -67,8 +109,9 @@ impl ScenarioArgs {
         self.scenario.as_deref().or(self.scenario_flag.as_deref())
     }
 
-    /// Reads the camera, references, runway, telemetry and frames.
-    pub fn resolve(&self) -> anyhow::Result<Inputs> {
+    /// Reads the camera, references, runway, telemetry and frames; images
+    /// over `limits` are errors.
+    pub fn resolve(&self, limits: &ImageLimits) -> anyhow::Result<Inputs> {
         let video = self.video.clone().map(FrameSource::Video);
         match self.scenario_dir() {
             Some(dir) => {
@@ -84,10 +127,14 @@ impl ScenarioArgs {
                         );
                     }
                 }
-                let sc = Scenario::open(dir)
+                let sc = Scenario::open_with(dir, limits)
                     .with_context(|| format!("opening scenario {}", dir.display()))?;
                 let refs_dir = sc.refs_dir();
+                let mut files = scenario_files(dir, &sc.frames);
+                files.extend(reference_files(&refs_dir, &sc.references));
+                files.extend(video.iter().flat_map(frame_files));
                 Ok(Inputs {
+                    files,
                     camera: sc.camera,
                     camera_path: dir.join("camera.json"),
                     runway: sc.runway,
@@ -101,14 +148,24 @@ impl ScenarioArgs {
                 let (Some(camera_path), Some(refs_dir)) = (&self.camera, &self.refs) else {
                     bail!("give a scenario directory, or --camera camera.json and --refs DIR");
                 };
+                let references = read_references_with(refs_dir, limits)?;
+                let mut files = reference_files(refs_dir, &references);
+                files.push((camera_path.clone(), "--camera".to_string()));
+                files.extend(
+                    self.runway
+                        .iter()
+                        .map(|p| (p.clone(), "--runway".to_string())),
+                );
+                files.extend(video.iter().flat_map(frame_files));
                 Ok(Inputs {
                     camera: read_camera(camera_path)?,
                     camera_path: camera_path.clone(),
                     runway: self.runway.as_deref().map(read_runway).transpose()?,
                     refs_dir: refs_dir.clone(),
-                    references: read_references(refs_dir)?,
+                    references,
                     telemetry: None,
                     frames: video,
+                    files,
                 })
             }
         }

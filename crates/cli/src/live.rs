@@ -155,8 +155,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if given.iter().filter(|&&g| g).count() > 1 {
         bail!("give one of --frames, --video and --stream");
     }
+    let sources = [
+        args.mavlink.is_some(),
+        args.xplane.is_some(),
+        args.tlog.is_some(),
+    ];
+    // The monitor's settings (the image limit applies to the inputs).
+    let live_links = sources.iter().any(|&s| s);
+    let cfg = args.paths.load_config(|cfg| {
+        if live_links {
+            // Live links: STANDBY until telemetry says the landing is on.
+            cfg.telemetry.mode = TelemetryMode::Required;
+            cfg.telemetry.timeout_s = args.stale_after;
+        }
+    })?;
     // Camera, references, runway and frames.
-    let inputs = args.paths.resolve()?;
+    let inputs = args.paths.resolve(&cfg.run.image_limits())?;
     let frames = match (&args.frames, &args.stream, inputs.frames.clone()) {
         (Some(d), _, _) => FrameFeed::Images {
             paths: list_images(d)?,
@@ -186,11 +200,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(args.fps > 0.0 && args.fps <= 1000.0) {
         bail!("--fps {} out of range (0, 1000]", args.fps);
     }
-    let sources = [
-        args.mavlink.is_some(),
-        args.xplane.is_some(),
-        args.tlog.is_some(),
-    ];
     if args.tlog.is_some() && (args.mavlink.is_some() || args.xplane.is_some()) {
         bail!("--tlog replays recorded telemetry; do not combine it with --mavlink or --xplane");
     }
@@ -216,19 +225,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
 
     // The monitor.
-    let live_links = sources.iter().any(|&s| s);
-    let cfg = args.paths.load_config(|cfg| {
-        if live_links {
-            // Live links: STANDBY until telemetry says the landing is on.
-            cfg.telemetry.mode = TelemetryMode::Required;
-            cfg.telemetry.timeout_s = args.stale_after;
-        }
-    })?;
     let library = ReferenceLibrary::load_with_cache(
         &inputs.refs_dir,
         &inputs.references,
         &cfg.sift.reference_params(cfg.threads),
         cfg.sift.cache,
+        &cfg.run.image_limits(),
     )?;
     for p in &library.problems {
         eprintln!("warning: {p}");

@@ -7,6 +7,7 @@ mod eval;
 mod inputs;
 mod live;
 mod match_cmd;
+mod outputs;
 mod refs;
 mod run;
 mod sim;

@@ -1,6 +1,6 @@
 //! `glidepath run`: the monitor over a recorded or simulated scenario.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context};
@@ -14,7 +14,8 @@ use glidepath_video::{AnnotateSink, VideoReader};
 use image::RgbImage;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::inputs::ScenarioArgs;
+use crate::inputs::{Inputs, ScenarioArgs};
+use crate::outputs::{check_annotate_dir, check_outputs, NotesLog};
 
 /// The decision rule on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -160,8 +161,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let summary = execute(&args)?;
     print_summary(&summary);
     if let Some(p) = &args.paths.summary_json {
-        std::fs::write(p, serde_json::to_string_pretty(&summary.to_json())?)
-            .with_context(|| format!("writing {}", p.display()))?;
+        std::fs::write(p, serde_json::to_string_pretty(&summary.to_json())?).with_context(
+            || {
+                format!(
+                    "--summary-json {}: cannot write the output file",
+                    p.display()
+                )
+            },
+        )?;
     }
     Ok(())
 }
@@ -238,8 +245,10 @@ pub fn execute_with(
 ) -> anyhow::Result<RunSummary> {
     let cfg = load_config(args)?;
 
-    // Inputs.
-    let inputs = args.paths.resolve()?;
+    // Inputs, and outputs that must not overwrite them.
+    let limits = cfg.run.image_limits();
+    let inputs = args.paths.resolve(&limits)?;
+    check_run_outputs(args, &inputs)?;
     let Some(frames_src) = inputs.frames.clone() else {
         bail!("no frames: give a scenario directory, or --video with --camera and --refs");
     };
@@ -258,6 +267,7 @@ pub fn execute_with(
         &inputs.references,
         &cfg.sift.reference_params(cfg.threads),
         cfg.sift.cache,
+        &limits,
     )?;
     let library_ms = t_lib.elapsed().as_secs_f64() * 1e3;
     for p in &library.problems {
@@ -286,7 +296,7 @@ pub fn execute_with(
                     .and_then(|t| row_of_frame(t, index))
                     .map(|r| r.time_s)
                     .unwrap_or(index as f64 / fps);
-                let image = glidepath_io::load_image_checked(&p, &cam, &camera_path)
+                let image = glidepath_io::load_image_limited(&p, &cam, &camera_path, &limits)
                     .map_err(|e| e.to_string());
                 FrameItem {
                     index,
@@ -343,29 +353,19 @@ pub fn execute_with(
     let mut annotate = match &args.annotate {
         Some(p) => Some(
             AnnotateSink::create(p, camera.width, camera.height, fps)
-                .with_context(|| format!("creating {}", p.display()))?,
+                .with_context(|| format!("--annotate {}: cannot create the output", p.display()))?,
         ),
         None => None,
     };
 
-    let mut writer = ResultWriter::create(&args.out)?;
-    let mut log = match &args.log {
-        Some(p) => {
-            let mut w = csv::Writer::from_path(p)
-                .with_context(|| format!("creating the log {}", p.display()))?;
-            w.write_record([
-                "frame",
-                "source",
-                "decision",
-                "reference",
-                "inliers",
-                "note",
-            ])
-            .with_context(|| format!("writing the log {}", p.display()))?;
-            Some((p, w))
-        }
-        None => None,
+    let out_err = |what: &str| {
+        format!(
+            "--out {}: cannot {what} the output file",
+            args.out.display()
+        )
     };
+    let mut writer = ResultWriter::create(&args.out).with_context(|| out_err("create"))?;
+    let mut log = args.log.as_deref().map(NotesLog::create).transpose()?;
     let pb = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -414,18 +414,11 @@ pub fn execute_with(
             image: image.as_ref(),
             telemetry: sample,
         });
-        writer.write(&rec.to_result_row())?;
-        if let Some((p, w)) = log.as_mut() {
-            let opt = |v: Option<usize>| v.map(|v| v.to_string()).unwrap_or_default();
-            w.write_record([
-                rec.frame.to_string(),
-                format!("{:?}", rec.source).to_lowercase(),
-                decision_name(rec.decision).to_string(),
-                opt(rec.reference),
-                opt(rec.inliers),
-                rec.note.clone().unwrap_or_default(),
-            ])
-            .with_context(|| format!("writing the log {}", p.display()))?;
+        writer
+            .write(&rec.to_result_row())
+            .with_context(|| out_err("write"))?;
+        if let Some(log) = log.as_mut() {
+            log.write_row(&log_row(&rec))?;
         }
         if let Some(w) = web {
             w.publish(&rec, image.as_ref());
@@ -446,10 +439,7 @@ pub fn execute_with(
         pb.inc(1);
     }
     pb.finish_and_clear();
-    if let Some((p, mut w)) = log {
-        w.flush()
-            .with_context(|| format!("writing the log {}", p.display()))?;
-    }
+    drop(log);
     let wall = t_loop.elapsed().as_secs_f64();
     let annotated = match annotate {
         Some(s) => Some(s.finish()?),
@@ -478,6 +468,57 @@ pub fn execute_with(
         results: args.out.clone(),
         annotated,
     })
+}
+
+/// Refuses `--out`, `--log`, `--annotate` or `--summary-json` when it is an
+/// input of the run (or the same file as another output).
+fn check_run_outputs(args: &Args, inputs: &Inputs) -> anyhow::Result<()> {
+    let mut files = inputs.files.clone();
+    files.extend(
+        args.telemetry
+            .iter()
+            .map(|p| (p.clone(), "--telemetry".to_string())),
+    );
+    files.extend(
+        args.paths
+            .config
+            .iter()
+            .map(|p| (p.clone(), "--config".to_string())),
+    );
+    let mut outputs: Vec<(&str, &Path)> = vec![("--out", &args.out)];
+    outputs.extend(args.log.as_deref().map(|p| ("--log", p)));
+    outputs.extend(args.annotate.as_deref().map(|p| ("--annotate", p)));
+    outputs.extend(
+        args.paths
+            .summary_json
+            .as_deref()
+            .map(|p| ("--summary-json", p)),
+    );
+    check_outputs(&outputs, &files)?;
+    match args.annotate.as_deref() {
+        Some(d) if !is_mp4(d) => check_annotate_dir(d, &files),
+        _ => Ok(()),
+    }
+}
+
+/// Whether `--annotate` names a video (as `AnnotateSink` decides).
+fn is_mp4(p: &Path) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("mp4"))
+}
+
+/// The `--log` row of a record.
+fn log_row(rec: &FrameRecord) -> [String; 6] {
+    let opt = |v: Option<usize>| v.map(|v| v.to_string()).unwrap_or_default();
+    [
+        rec.frame.to_string(),
+        format!("{:?}", rec.source).to_lowercase(),
+        decision_name(rec.decision).to_string(),
+        opt(rec.reference),
+        opt(rec.inliers),
+        rec.note.clone().unwrap_or_default(),
+    ]
 }
 
 /// Mean and 95th percentile (nearest rank).

@@ -1,0 +1,178 @@
+//! The files a run writes: output paths that are an input of the run are
+//! refused, and the per-frame notes (`--log`) reach the disk row by row.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+
+/// `p` absolute and canonical as far as it exists: an output file often does
+/// not exist yet, so its directory is canonicalised and its name kept.
+fn canonical(p: &Path) -> PathBuf {
+    if let Ok(c) = p.canonicalize() {
+        return c;
+    }
+    let (Some(parent), Some(name)) = (p.parent(), p.file_name()) else {
+        return p.to_path_buf();
+    };
+    let parent = if parent.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        parent
+    };
+    parent
+        .canonicalize()
+        .map_or_else(|_| p.to_path_buf(), |c| c.join(name))
+}
+
+/// An error when an output (its flag and path) is one of `inputs` (each a
+/// path and what it is) or the same file as an earlier output.
+pub fn check_outputs(
+    outputs: &[(&str, &Path)],
+    inputs: &[(PathBuf, String)],
+) -> anyhow::Result<()> {
+    let inputs: Vec<(PathBuf, &str)> = inputs
+        .iter()
+        .map(|(p, what)| (canonical(p), what.as_str()))
+        .collect();
+    for (k, (flag, out)) in outputs.iter().enumerate() {
+        let c = canonical(out);
+        if let Some((_, what)) = inputs.iter().find(|(p, _)| *p == c) {
+            bail!(
+                "{flag} {}: this is the output path, but it is also an input of the run ({what}); \
+                 refusing to overwrite it",
+                out.display()
+            );
+        }
+        if let Some((other, _)) = outputs[..k].iter().find(|(_, o)| canonical(o) == c) {
+            bail!(
+                "{flag} {}: this output path is also the output of {other}",
+                out.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// An error when the PNG directory of `--annotate` would overwrite an input:
+/// the sink writes `NNNNNN.png` there.
+pub fn check_annotate_dir(dir: &Path, inputs: &[(PathBuf, String)]) -> anyhow::Result<()> {
+    let dir_c = canonical(dir);
+    for (p, what) in inputs {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let sink_name = name.len() == 10
+            && name.ends_with(".png")
+            && name[..6].bytes().all(|b| b.is_ascii_digit());
+        if sink_name && p.parent().map(canonical).as_ref() == Some(&dir_c) {
+            bail!(
+                "--annotate {}: this is the output directory, but it holds {} ({what}), an input \
+                 of the run that the annotated frames would overwrite",
+                dir.display(),
+                p.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The columns of the `--log` file.
+pub const LOG_COLUMNS: [&str; 6] = [
+    "frame",
+    "source",
+    "decision",
+    "reference",
+    "inliers",
+    "note",
+];
+
+/// The per-frame notes (`--log`): one CSV row per frame, flushed as it is
+/// written, so that a run killed part-way leaves every row it wrote.
+pub struct NotesLog {
+    path: PathBuf,
+    w: csv::Writer<File>,
+}
+
+impl NotesLog {
+    /// Creates the file and writes the header.
+    pub fn create(path: &Path) -> anyhow::Result<NotesLog> {
+        let w = csv::Writer::from_path(path)
+            .with_context(|| format!("--log {}: cannot create the output file", path.display()))?;
+        let mut log = NotesLog {
+            path: path.to_path_buf(),
+            w,
+        };
+        log.write_row(&LOG_COLUMNS)?;
+        Ok(log)
+    }
+
+    /// Writes one row and flushes it to the file.
+    pub fn write_row<S: AsRef<[u8]>>(&mut self, cells: &[S]) -> anyhow::Result<()> {
+        let what = || {
+            format!(
+                "--log {}: cannot write the output file",
+                self.path.display()
+            )
+        };
+        self.w.write_record(cells).with_context(what)?;
+        self.w.flush().with_context(what)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("gp-outputs-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).ok();
+        d
+    }
+
+    #[test]
+    fn every_log_row_is_on_disk_as_soon_as_it_is_written() {
+        let d = temp_dir("log");
+        let p = d.join("notes.csv");
+        let mut log = NotesLog::create(&p).ok();
+        let on_disk = || std::fs::read_to_string(&p).unwrap_or_default();
+        assert_eq!(on_disk().lines().count(), 1, "the header");
+        if let Some(l) = log.as_mut() {
+            assert!(l
+                .write_row(&["0", "none", "STANDBY", "", "", "no match"])
+                .is_ok());
+        }
+        // Still open (as when the process is killed now): the row is in the file.
+        assert_eq!(on_disk().lines().count(), 2, "{:?}", on_disk());
+        drop(log);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn an_output_that_is_an_input_is_refused_naming_both() {
+        let d = temp_dir("inputs");
+        let tel = d.join("telemetry.csv");
+        std::fs::write(&tel, "x").ok();
+        let inputs = vec![(tel.clone(), "the scenario's telemetry.csv".to_string())];
+        // The same file by another spelling.
+        let other = d.join(".").join("telemetry.csv");
+        let err = check_outputs(&[("--out", &other)], &inputs)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(err.contains("--out"), "{err}");
+        assert!(err.contains("output path"), "{err}");
+        assert!(err.contains("the scenario's telemetry.csv"), "{err}");
+        let fresh = d.join("results.csv");
+        assert!(check_outputs(&[("--out", &fresh)], &inputs).is_ok());
+        let err = check_outputs(&[("--out", &fresh), ("--log", &fresh)], &inputs)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(err.contains("--log") && err.contains("--out"), "{err}");
+        let frame = d.join("000000.png");
+        let inputs = vec![(frame, "frame 0".to_string())];
+        assert!(check_annotate_dir(&d, &inputs).is_err());
+        assert!(check_annotate_dir(&d.join("review"), &inputs).is_ok());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
