@@ -15,13 +15,7 @@ const H: u32 = 480;
 /// Smooth value noise: random grey levels on a grid `cell` pixels apart,
 /// interpolated (a fixed-seed xorshift).
 fn noise(w: u32, h: u32, cell: u32, seed: u64, lo: u8, span: u8) -> GrayImage {
-    let mut s = seed | 1;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 56) as u8
-    };
+    let mut next = glidepath_testkit::xorshift(seed);
     let (gw, gh) = (w / cell + 2, h / cell + 2);
     let grid = GrayImage::from_fn(gw, gh, |_, _| {
         Luma([lo.saturating_add((next() as u32 * span as u32 / 255) as u8)])
@@ -48,16 +42,7 @@ fn scene() -> (GrayImage, [f64; 4]) {
 }
 
 fn camera() -> Camera {
-    Camera {
-        width: W,
-        height: H,
-        fx: 500.0,
-        fy: 500.0,
-        cx: W as f64 / 2.0,
-        cy: H as f64 / 2.0,
-        static_point: [W as f64 / 2.0, H as f64 / 2.0],
-        distortion: None,
-    }
+    glidepath_testkit::pinhole(W, H, 500.0)
 }
 
 /// Two references of the scene, cut as from two earlier frames: at its own

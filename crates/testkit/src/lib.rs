@@ -18,6 +18,34 @@ use std::process::{Child, Command, Stdio};
 
 use glidepath_sim::{render_scenario, Profile, SimConfig, Textures};
 
+/// A pinhole camera of `width` × `height` pixels with focal length `f`
+/// pixels, its principal point and static point at the centre, no
+/// distortion.
+pub fn pinhole(width: u32, height: u32, f: f64) -> glidepath_io::Camera {
+    glidepath_io::Camera {
+        width,
+        height,
+        fx: f,
+        fy: f,
+        cx: width as f64 / 2.0,
+        cy: height as f64 / 2.0,
+        static_point: [width as f64 / 2.0, height as f64 / 2.0],
+        distortion: None,
+    }
+}
+
+/// A deterministic byte stream for drawn test images: the top byte of a
+/// 64-bit xorshift started from `seed` (made odd, so never zero).
+pub fn xorshift(seed: u64) -> impl FnMut() -> u8 {
+    let mut s = seed | 1;
+    move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 56) as u8
+    }
+}
+
 /// The workspace root (the directory holding `crates/`).
 pub fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
