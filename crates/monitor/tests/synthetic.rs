@@ -41,28 +41,13 @@ fn reference_from(p: &std::path::Path) -> RgbImage {
 }
 
 fn camera() -> Camera {
-    Camera {
-        width: W,
-        height: H,
-        fx: 300.0,
-        fy: 300.0,
-        cx: W as f64 / 2.0,
-        cy: H as f64 / 2.0,
-        static_point: [W as f64 / 2.0, H as f64 / 2.0],
-        distortion: None,
-    }
+    glidepath_testkit::pinhole(W, H, 300.0)
 }
 
 /// Deterministic noise background (a fixed-seed xorshift), smoothed a little,
 /// wider than a frame so the scene can slide under a drifting aircraft.
 fn background(seed: u64) -> RgbImage {
-    let mut s = seed | 1;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 56) as u8
-    };
+    let mut next = glidepath_testkit::xorshift(seed);
     let (bw, bh) = (W + 2 * BG_PAD, H);
     let raw = GrayImage::from_fn(bw / 4, bh / 4, |_, _| image::Luma([60 + next() / 3]));
     let big = image::imageops::resize(&raw, bw, bh, image::imageops::FilterType::Triangle);
@@ -499,7 +484,10 @@ fn fits_too_weak_to_stand_alone_are_left_to_the_pixels() {
     );
     let empty = run(&cfg, &ground(&bg, 0.0));
     assert!(empty.bbox.is_none(), "{:?} ({:?})", empty.bbox, empty.note);
+    // Weak fits off, and the picture search (which can find this runway
+    // by its picture alone) off too: nothing else places it.
     cfg.detect.weak_min_inliers = 0;
+    cfg.detect.search_min_ncc = 0.0;
     let off = run(&cfg, &frame);
     assert!(off.bbox.is_none(), "{:?} ({:?})", off.bbox, off.note);
 }
