@@ -32,7 +32,7 @@ use crate::geometry::BBox;
 /// A 3×3 matrix, row-major.
 type M3 = [[f64; 3]; 3];
 use crate::raster::gray_crop;
-use crate::verify::{blur, masked_blur, BAND_SIGMA, FINE_SIGMA};
+use crate::verify::{masked_band_pass, BandPassed};
 
 /// The frame is searched at most this wide (an integer downscale): a
 /// 1920-pixel frame at half size, where a runway 20 pixels across is still 10.
@@ -266,9 +266,7 @@ fn template(grey: &GrayImage, mask: &GrayImage) -> Option<Template> {
         return None;
     }
     let raw: Vec<f32> = grey.as_raw().iter().map(|&v| v as f32).collect();
-    let fine = masked_blur(&raw, &m, w, h, FINE_SIGMA);
-    let coarse = masked_blur(&raw, &m, w, h, BAND_SIGMA);
-    let band: Vec<f32> = fine.iter().zip(&coarse).map(|(a, b)| a - b).collect();
+    let band = masked_band_pass(&raw, &m, w, h);
     let mean = band.iter().zip(&m).map(|(v, k)| v * k).sum::<f32>() / count as f32;
     let data: Vec<f32> = band.iter().zip(&m).map(|(v, k)| (v - mean) * k).collect();
     let energy: f32 = data.iter().map(|v| v * v).sum();
@@ -401,10 +399,7 @@ impl Level {
         let (w, h) = frame.dimensions();
         let grey = gray_crop(frame, 0, 0, w, h, factor);
         let (sw, sh) = (grey.width() as usize, grey.height() as usize);
-        let raw: Vec<f32> = grey.as_raw().iter().map(|&v| v as f32).collect();
-        let fine = blur(&raw, sw, sh, FINE_SIGMA);
-        let coarse = blur(&raw, sw, sh, BAND_SIGMA);
-        let band: Vec<f32> = fine.iter().zip(&coarse).map(|(a, b)| a - b).collect();
+        let band = BandPassed::new(&grey).into_data();
         let squared: Vec<f32> = band.iter().map(|v| v * v).collect();
         let zero = Complex32::new(0.0, 0.0);
         let mut spectra = vec![vec![zero; sw * sh]; 2];

@@ -73,6 +73,24 @@ impl BandPassed {
             data,
         }
     }
+
+    /// The band-passed values, row-major.
+    pub(crate) fn into_data(self) -> Vec<f32> {
+        self.data
+    }
+}
+
+/// `data` (`w` × `h`) band-passed over the pixels where `mask` is 1 only:
+/// the same band as [`BandPassed`], with the pixels outside the mask neither
+/// blurred in nor given a value (0 there).
+pub(crate) fn masked_band_pass(data: &[f32], mask: &[f32], w: usize, h: usize) -> Vec<f32> {
+    let fine = masked_blur(data, mask, w, h, FINE_SIGMA);
+    let coarse = masked_blur(data, mask, w, h, BAND_SIGMA);
+    fine.iter()
+        .zip(&coarse)
+        .zip(mask)
+        .map(|((a, b), &m)| if m > 0.0 { a - b } else { 0.0 })
+        .collect()
 }
 
 /// What a detection the pixels confirmed came from.
@@ -145,14 +163,13 @@ pub(crate) fn support(
     if mask.iter().filter(|&&m| m > 0.0).count() < MIN_TEMPLATE_PX {
         return None;
     }
-    let fine = masked_blur(&t, &mask, tw, th, FINE_SIGMA);
-    let blurred = masked_blur(&t, &mask, tw, th, BAND_SIGMA);
+    let band = masked_band_pass(&t, &mask, tw, th);
     // Template pixels (offset in the template, band-passed value), zero-mean.
     let mut cells: Vec<(usize, usize, f32)> = Vec::new();
     for y in 0..th {
         for x in 0..tw {
             if mask[y * tw + x] > 0.0 {
-                cells.push((x, y, fine[y * tw + x] - blurred[y * tw + x]));
+                cells.push((x, y, band[y * tw + x]));
             }
         }
     }
@@ -289,7 +306,7 @@ fn bilinear(img: &GrayImage, u: f64, v: f64) -> f32 {
 
 /// Gaussian blur of a whole image, normalised at the borders by the kernel's
 /// weight inside the image (per column times per row).
-pub(crate) fn blur(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+fn blur(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
     let (k, r) = kernel(sigma);
     let mut out = separable(data, w, h, &k, r);
     let inside = |n: usize| -> Vec<f32> {
@@ -315,7 +332,7 @@ pub(crate) fn blur(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
 /// Gaussian blur by normalised convolution: the blur of `data · mask` over the
 /// blur of `mask`, so that pixels outside the mask do not darken their
 /// neighbours (0 where the mask's blur is 0).
-pub(crate) fn masked_blur(data: &[f32], mask: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+fn masked_blur(data: &[f32], mask: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
     let (k, r) = kernel(sigma);
     let weighted: Vec<f32> = data.iter().zip(mask).map(|(d, m)| d * m).collect();
     let num = separable(&weighted, w, h, &k, r);

@@ -59,17 +59,15 @@ impl Fft2 {
         self.len() == 0
     }
 
-    /// The 2-D transform: the first `rows` rows (the others are zero and
-    /// stay so under the row pass), then every column.
-    fn run(&mut self, data: &mut [Complex32], forward: bool, rows: usize) {
+    /// The 2-D transform: every row, then every column.
+    fn run(&mut self, data: &mut [Complex32], forward: bool) {
         let (w, h) = (self.w, self.h);
         let (r, c) = if forward {
             (&self.row_f, &self.col_f)
         } else {
             (&self.row_i, &self.col_i)
         };
-        let rows = rows.min(h);
-        r.process_with_scratch(&mut data[..rows * w], &mut self.scratch);
+        r.process_with_scratch(&mut data[..w * h], &mut self.scratch);
         transpose(data, &mut self.tbuf, w, h);
         c.process_with_scratch(&mut self.tbuf, &mut self.scratch);
         transpose(&self.tbuf, data, h, w);
@@ -77,12 +75,12 @@ impl Fft2 {
 
     /// In-place forward transform (unnormalised).
     pub fn forward(&mut self, data: &mut [Complex32]) {
-        self.run(data, true, self.h);
+        self.run(data, true);
     }
 
     /// In-place inverse transform, normalised by 1/N.
     pub fn inverse(&mut self, data: &mut [Complex32]) {
-        self.run(data, false, self.h);
+        self.run(data, false);
         let s = 1.0 / self.len() as f32;
         for v in data.iter_mut() {
             *v *= s;
@@ -91,13 +89,6 @@ impl Fft2 {
 
     /// Forward transforms of real channels `inp[k]` into `out[k]`, two per complex transform.
     pub fn forward_real_many(&mut self, inp: &[Vec<f32>], out: &mut [Vec<Complex32>]) {
-        self.forward_real_rows(inp, out, self.h);
-    }
-
-    /// [`Fft2::forward_real_many`] for channels that are zero below their
-    /// first `rows` rows (a small patch in a large transform), which skips
-    /// the row transforms of the zero rows.
-    pub fn forward_real_rows(&mut self, inp: &[Vec<f32>], out: &mut [Vec<Complex32>], rows: usize) {
         let (w, h) = (self.w, self.h);
         let n = self.len();
         let mut pack = std::mem::take(&mut self.pack);
@@ -107,7 +98,7 @@ impl Fft2 {
                 for i in 0..n {
                     pack[i] = Complex32::new(inp[k][i], inp[k + 1][i]);
                 }
-                self.run(&mut pack, true, rows);
+                self.run(&mut pack, true);
                 let (lo, hi) = out.split_at_mut(k + 1);
                 let (oa, ob) = (&mut lo[k], &mut hi[0]);
                 for y in 0..h {
@@ -127,15 +118,18 @@ impl Fft2 {
                 for i in 0..n {
                     out[k][i] = Complex32::new(inp[k][i], 0.0);
                 }
-                self.run(&mut out[k], true, rows);
+                self.run(&mut out[k], true);
                 k += 1;
             }
         }
         self.pack = pack;
     }
 
-    /// [`Fft2::forward_real_rows`] leaving each spectrum transposed (bin
-    /// (u, v) at `u * h + v`), which saves the transform's last transpose.
+    /// [`Fft2::forward_real_many`] for channels that are zero below their
+    /// first `rows` rows (a small patch in a large transform), which skips
+    /// the row transforms of the zero rows, leaving each spectrum transposed
+    /// (bin (u, v) at `u * h + v`), which saves the transform's last
+    /// transpose.
     /// Spectra in this layout multiply as usual and go back with
     /// [`Fft2::inverse_real_many_t`].
     pub fn forward_real_rows_t(
@@ -318,13 +312,13 @@ mod tests {
         let mut full = vec![vec![zero; w * h]; 2];
         let mut part = vec![vec![zero; w * h]; 2];
         f.forward_real_many(&inp, &mut full);
-        f.forward_real_rows(&inp, &mut part, rows);
+        f.forward_real_rows_t(&inp, &mut part, rows);
         for k in 0..2 {
-            for i in 0..w * h {
-                assert!(
-                    (full[k][i] - part[k][i]).norm() < 1e-4,
-                    "channel {k} bin {i}"
-                );
+            for y in 0..h {
+                for x in 0..w {
+                    let d = (full[k][y * w + x] - part[k][x * h + y]).norm();
+                    assert!(d < 1e-4, "channel {k} bin ({x}, {y})");
+                }
             }
         }
     }
