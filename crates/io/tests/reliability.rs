@@ -7,28 +7,8 @@ use std::path::{Path, PathBuf};
 
 use glidepath_io::*;
 
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    if let Some(parent) = p.parent() {
-        fs::create_dir_all(parent).unwrap();
-    }
-    fs::write(&p, text).unwrap();
-    p
-}
-
-fn err_text<T: std::fmt::Debug>(r: Result<T, IoError>) -> String {
-    r.expect_err("expected an error").to_string()
-}
-
-/// Asserts the message names the file, and each given fragment.
-fn assert_msg(msg: &str, file: &str, parts: &[&str]) {
-    assert!(msg.contains(file), "`{msg}` does not name {file}");
-    for p in parts {
-        assert!(msg.contains(p), "`{msg}` lacks `{p}`");
-    }
-}
-
-const TELEMETRY_HEADER: &str = "frame,time_s,lat_deg,lon_deg,alt_m,roll_deg,pitch_deg,heading_deg,ground_speed_mps,track_deg,landing_active";
+mod common;
+use common::{assert_msg, err_text, write, TELEMETRY_HEADER};
 
 /// An image with texture everywhere, so that its JPEG has real scan data.
 fn textured(w: u32, h: u32) -> image::RgbImage {

@@ -2,34 +2,15 @@
 //! Every bad input gives an error that names the file, the line and the field.
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glidepath_io::*;
 
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    if let Some(parent) = p.parent() {
-        fs::create_dir_all(parent).unwrap();
-    }
-    fs::write(&p, text).unwrap();
-    p
-}
-
-fn err_text<T: std::fmt::Debug>(r: Result<T, IoError>) -> String {
-    r.expect_err("expected an error").to_string()
-}
-
-/// Asserts the message names the file, and each given fragment.
-fn assert_msg(msg: &str, file: &str, parts: &[&str]) {
-    assert!(msg.contains(file), "`{msg}` does not name {file}");
-    for p in parts {
-        assert!(msg.contains(p), "`{msg}` lacks `{p}`");
-    }
-}
+mod common;
+use common::{assert_msg, err_text, write, TELEMETRY_HEADER};
 
 const TRUTH_HEADER: &str = "frame,distance_m,visible,area_px,x0,y0,x1,y1,lateral_m,on_track";
 const RESULT_HEADER: &str = "frame,detected,x0,y0,x1,y1,source,ms,counter,decision";
-const TELEMETRY_HEADER: &str = "frame,time_s,lat_deg,lon_deg,alt_m,roll_deg,pitch_deg,heading_deg,ground_speed_mps,track_deg,landing_active";
 
 // ---------- missing file / column ----------
 
