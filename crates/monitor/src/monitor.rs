@@ -29,8 +29,7 @@ use crate::plane_track::{plane_confidence, PlaneTrack};
 use crate::pose::PoseEstimator;
 use crate::raster::{downscale_rgb, gray_crop};
 use crate::search::{
-    search, SearchReference, Templates, AGREE_MIN_IOU, AGREE_MIN_NCC,
-    MIN_RATIO as SEARCH_MIN_RATIO, SOLO_RATIO,
+    search, standing_out, worth_a_closer_look, SearchReference, Templates, SEARCH_LOOKS,
 };
 use crate::verify::{BandPassed, Confirmed, Support, POSE_SLACK_PX};
 use crate::{FrameInput, FrameRecord, MonitorError, TelemetrySample};
@@ -1673,7 +1672,7 @@ impl Monitor {
             Err(why)
                 if acquiring && self.plane.is_none() && self.cfg.detect.search_min_ncc > 0.0 =>
             {
-                self.detect_searched(img)
+                self.detect_searched(img, sample)
                     .map_err(|e| format!("{why}; picture search: {e}"))
             }
             result => result,
@@ -1753,7 +1752,11 @@ impl Monitor {
 
     /// The runway placed by the best correlation of a reference's picture
     /// with the whole frame (see [`crate::search`]), when it stands out.
-    fn detect_searched(&mut self, img: &RgbImage) -> Result<Detection, String> {
+    fn detect_searched(
+        &mut self,
+        img: &RgbImage,
+        sample: Option<&TelemetrySample>,
+    ) -> Result<Detection, String> {
         let (w, h) = img.dimensions();
         if !self.search.as_ref().is_some_and(|t| t.fit(w, h)) {
             let refs: Vec<SearchReference<'_>> = self
@@ -1777,22 +1780,27 @@ impl Monitor {
         }
         let templates = self.search.as_ref().ok_or("no templates")?;
         let placed = search(img, templates, self.search_pool.as_ref());
-        let p = *placed.first().ok_or("no reference fits the frame")?;
-        let r = &self.lib.references[p.reference];
-        let min = self.cfg.detect.search_min_ncc;
-        let agree = placed[1..]
-            .iter()
-            .filter(|q| q.score >= AGREE_MIN_NCC && iou(&q.bbox, &p.bbox) >= AGREE_MIN_IOU)
-            .count();
-        let distinct = p.score >= SEARCH_MIN_RATIO * p.elsewhere
-            && (agree > 0 || p.score >= SOLO_RATIO * p.elsewhere);
-        if p.score < min || !distinct {
-            let b = p.bbox;
+        let best = *placed.first().ok_or("no reference fits the frame")?;
+        let Some(&p) = standing_out(&placed, self.cfg.detect.search_min_ncc) else {
+            if self.cfg.detect.zoom {
+                // No picture stands out: SIFT looks closer where the best few
+                // put their reference, and a fit there must pass every check.
+                for p in worth_a_closer_look(&placed, SEARCH_LOOKS) {
+                    let Some(region) = self.zoom_region(p.reference, &p.map, w, h) else {
+                        continue;
+                    };
+                    if let Ok(d) = self.detect_sift(img, Some(region), sample, false, None) {
+                        return Ok(d);
+                    }
+                }
+            }
+            let b = best.bbox;
             return Err(format!(
-                "best: reference {} at [{:.0}, {:.0}, {:.0}, {:.0}], correlation {:.2}, {:.2} elsewhere, {agree} other references agree",
-                r.index, b[0], b[1], b[2], b[3], p.score, p.elsewhere
+                "best: reference {} at [{:.0}, {:.0}, {:.0}, {:.0}], correlation {:.2}, {:.2} elsewhere; none stands out, none fits closer",
+                self.lib.references[best.reference].index, b[0], b[1], b[2], b[3], best.score, best.elsewhere
             ));
-        }
+        };
+        let r = &self.lib.references[p.reference];
         let corners = r
             .corners
             .map(|c| apply_homography(&p.map, c).map_or([f64::NAN; 2], |(q, _)| q));

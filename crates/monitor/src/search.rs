@@ -27,7 +27,7 @@ use image::GrayImage;
 use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
 
-use crate::geometry::BBox;
+use crate::geometry::{iou, BBox};
 
 /// A 3×3 matrix, row-major.
 type M3 = [[f64; 3]; 3];
@@ -72,16 +72,22 @@ const MIN_FRAME_VARIANCE: f32 = 0.25;
 /// The search's best placement must correlate at least `detect.search_min_ncc`
 /// and this many times better than the same template anywhere else (its
 /// placements overlapping the best one by more than half left out).
-pub(crate) const MIN_RATIO: f64 = 1.1;
+const MIN_RATIO: f64 = 1.1;
 /// And another reference's best placement must agree with it: its runway box
 /// overlapping the best one's at IoU `AGREE_MIN_IOU` or more, at a
 /// correlation of at least `AGREE_MIN_NCC`. Two pictures of the same runway
 /// peak at the same place; chance peaks of two templates fall apart.
-pub(crate) const AGREE_MIN_IOU: f64 = 0.3;
-pub(crate) const AGREE_MIN_NCC: f64 = 0.6;
+const AGREE_MIN_IOU: f64 = 0.3;
+const AGREE_MIN_NCC: f64 = 0.6;
 /// A placement this many times better than its template anywhere else
 /// stands out on its own and needs no other reference to agree.
-pub(crate) const SOLO_RATIO: f64 = 1.2;
+const SOLO_RATIO: f64 = 1.2;
+
+/// When no placement stands out, SIFT looks closer (see `detect.zoom`) at
+/// this many of the best placements that correlate at least
+/// [`AGREE_MIN_NCC`], each apart from those before it (IoU below
+/// [`AGREE_MIN_IOU`]).
+pub(crate) const SEARCH_LOOKS: usize = 3;
 
 /// One reference cut and scaled for the search.
 struct Template {
@@ -157,6 +163,42 @@ impl Templates {
     pub(crate) fn len(&self) -> usize {
         self.list.len()
     }
+}
+
+/// The placement that places the runway: the most correlated of the
+/// references' best placements `placed` (highest correlation first, as
+/// [`search`] returns them) that correlates at least `min_ncc` and stands
+/// out: [`SOLO_RATIO`] times better than its template anywhere else, or
+/// [`MIN_RATIO`] times with another reference's placement agreeing (IoU at
+/// least [`AGREE_MIN_IOU`], correlation at least [`AGREE_MIN_NCC`]).
+///
+/// A template that correlates about as well everywhere (a horizon line, the
+/// texture of fields) says nothing about where the runway is, so it does not
+/// stand in the way of a lower one that stands out.
+pub(crate) fn standing_out(placed: &[Placement], min_ncc: f64) -> Option<&Placement> {
+    placed.iter().enumerate().find_map(|(i, p)| {
+        let agree = placed.iter().enumerate().any(|(j, q)| {
+            j != i && q.score >= AGREE_MIN_NCC && iou(&q.bbox, &p.bbox) >= AGREE_MIN_IOU
+        });
+        let ratio = if agree { MIN_RATIO } else { SOLO_RATIO };
+        (p.score >= min_ncc && p.score >= ratio * p.elsewhere).then_some(p)
+    })
+}
+
+/// Up to `n` of `placed` worth a closer look: correlating at least
+/// [`AGREE_MIN_NCC`], highest first, each apart from those before it (IoU
+/// below [`AGREE_MIN_IOU`]).
+pub(crate) fn worth_a_closer_look(placed: &[Placement], n: usize) -> Vec<&Placement> {
+    let mut out: Vec<&Placement> = Vec::new();
+    for p in placed.iter().filter(|p| p.score >= AGREE_MIN_NCC) {
+        if out.len() == n {
+            break;
+        }
+        if out.iter().all(|q| iou(&q.bbox, &p.bbox) < AGREE_MIN_IOU) {
+            out.push(p);
+        }
+    }
+    out
 }
 
 /// The integer downscale that brings `width` to at most [`SEARCH_WIDTH_PX`].
@@ -654,5 +696,56 @@ mod tests {
         let alone = search(&frame, &templates, None);
         assert_eq!(alone.len(), 2);
         assert_eq!(search(&frame, &templates, Some(&pool)), alone);
+    }
+
+    /// A placement of reference `reference` with these correlations, its box
+    /// `bbox`.
+    fn placed(reference: usize, score: f64, elsewhere: f64, bbox: BBox) -> Placement {
+        Placement {
+            reference,
+            score,
+            elsewhere,
+            placements: 100,
+            map: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            bbox,
+        }
+    }
+
+    #[test]
+    fn a_template_alike_everywhere_does_not_hide_one_that_stands_out() {
+        let left = [10.0, 10.0, 30.0, 20.0];
+        let right = [200.0, 50.0, 220.0, 60.0];
+        // The most correlated template matches as well elsewhere (a horizon);
+        // the second stands out on its own.
+        let list = [placed(0, 0.98, 0.97, left), placed(1, 0.9, 0.6, right)];
+        assert_eq!(standing_out(&list, 0.8).map(|p| p.reference), Some(1));
+        // Below the correlation floor nothing is taken, however distinct.
+        assert_eq!(standing_out(&list, 0.95), None);
+        // Two that agree need only the smaller ratio.
+        let agreeing = [placed(0, 0.88, 0.78, right), placed(1, 0.7, 0.69, right)];
+        assert_eq!(standing_out(&agreeing, 0.8).map(|p| p.reference), Some(0));
+        let alone = [placed(0, 0.88, 0.78, right), placed(1, 0.7, 0.69, left)];
+        assert_eq!(standing_out(&alone, 0.8), None);
+    }
+
+    #[test]
+    fn closer_looks_go_to_distinct_places_of_some_correlation() {
+        let a = [10.0, 10.0, 30.0, 20.0];
+        let a2 = [12.0, 10.0, 32.0, 20.0];
+        let b = [200.0, 50.0, 220.0, 60.0];
+        let c = [100.0, 100.0, 120.0, 110.0];
+        let list = [
+            placed(0, 0.9, 0.9, a),
+            placed(1, 0.85, 0.85, a2),
+            placed(2, 0.8, 0.8, b),
+            placed(3, 0.5, 0.4, c),
+        ];
+        let refs: Vec<usize> = worth_a_closer_look(&list, 3)
+            .iter()
+            .map(|p| p.reference)
+            .collect();
+        // Reference 1 repeats reference 0's place; reference 3 correlates too little.
+        assert_eq!(refs, vec![0, 2]);
+        assert_eq!(worth_a_closer_look(&list, 1).len(), 1);
     }
 }
