@@ -1,8 +1,10 @@
-//! SIFT keypoints and descriptors, descriptor matching and robust homography
+//! SIFT and SURF keypoints and descriptors, descriptor matching and robust homography
 //! estimation, in pure Rust.
 //!
 //! The public API (kept small):
 //! - [`Sift`] with [`SiftParams`]: `detect_and_compute(&GrayImage, Option<Roi>) -> Features`
+//! - [`Surf`] with [`SurfParams`]: the same call, the same [`Features`]
+//! - [`FeatureKind`]: which detector(s) to run (`sift`, `surf`, `both`)
 //! - [`match_descriptors`]: k-NN (k = 2) with Lowe's ratio test and optional mutual check
 //! - [`find_homography`]: robust homography with an inlier mask
 
@@ -16,17 +18,23 @@ pub mod normalize;
 pub mod rng;
 pub mod sift;
 pub mod similarity;
+pub mod surf;
 
 pub use homography::find_homography;
-pub use matching::match_descriptors;
+pub use matching::{match_descriptors, match_descriptors_signed};
 pub use normalize::{Clahe, Normalize};
 pub use sift::{Sift, SiftParams};
 pub use similarity::find_similarity;
+pub use surf::{Surf, SurfFeatures, SurfParams};
 
 /// A fingerprint of this build's SIFT and normalisation source (computed by the
 /// build script): feature caches key on it, so a cache written by a build
 /// whose features differ is never read.
 pub const SIFT_FINGERPRINT: &str = env!("GLIDEPATH_SIFT_FINGERPRINT");
+
+/// A fingerprint of this build's SURF source (computed by the build script), for SURF
+/// feature caches in the way of [`SIFT_FINGERPRINT`].
+pub const SURF_FINGERPRINT: &str = env!("GLIDEPATH_SURF_FINGERPRINT");
 
 /// Errors of this crate.
 #[derive(Debug, thiserror::Error)]
@@ -142,4 +150,71 @@ pub fn rgb_to_gray(img: &image::RgbImage) -> image::GrayImage {
         })
         .collect();
     image::GrayImage::from_raw(w, h, data).unwrap_or_else(|| image::GrayImage::new(w, h))
+}
+
+/// Which detector(s) to run: SIFT, SURF, or both (each matched within its own kind, the
+/// matches pooled).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum FeatureKind {
+    /// SIFT only ([`Sift`]).
+    #[default]
+    Sift,
+    /// SURF only ([`Surf`]).
+    Surf,
+    /// Both detectors.
+    Both,
+}
+
+impl FeatureKind {
+    /// Whether SIFT runs.
+    pub fn uses_sift(self) -> bool {
+        matches!(self, Self::Sift | Self::Both)
+    }
+
+    /// Whether SURF runs.
+    pub fn uses_surf(self) -> bool {
+        matches!(self, Self::Surf | Self::Both)
+    }
+}
+
+impl std::fmt::Display for FeatureKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Sift => "sift",
+            Self::Surf => "surf",
+            Self::Both => "both",
+        })
+    }
+}
+
+impl std::str::FromStr for FeatureKind {
+    type Err = String;
+
+    /// `sift`, `surf` or `both` (any case).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "sift" => Ok(Self::Sift),
+            "surf" => Ok(Self::Surf),
+            "both" => Ok(Self::Both),
+            _ => Err(format!(
+                "unknown feature kind {s:?}: expected sift, surf or both"
+            )),
+        }
+    }
+}
+
+#[cfg(test)]
+mod kind_tests {
+    use super::FeatureKind;
+
+    #[test]
+    fn feature_kind_round_trips() {
+        for k in [FeatureKind::Sift, FeatureKind::Surf, FeatureKind::Both] {
+            assert_eq!(k.to_string().parse::<FeatureKind>(), Ok(k));
+        }
+        assert_eq!("SURF".parse::<FeatureKind>(), Ok(FeatureKind::Surf));
+        assert!("orb".parse::<FeatureKind>().is_err());
+        assert!(FeatureKind::Both.uses_sift() && FeatureKind::Both.uses_surf());
+        assert!(!FeatureKind::Sift.uses_surf() && !FeatureKind::Surf.uses_sift());
+    }
 }

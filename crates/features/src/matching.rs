@@ -243,6 +243,45 @@ pub fn match_descriptors(
     out
 }
 
+/// [`match_descriptors`] within classes: query `i` is compared only with train
+/// descriptors of the same sign (`query_sign[i] == train_sign[j]`), e.g. the sign of
+/// SURF's Laplacian ([`crate::SurfFeatures::laplacian`]), which the paper uses to skip
+/// comparisons between bright and dark blobs. The ratio test's second neighbour is of
+/// the same class too. Matches are in query order with indices into the full sets.
+/// Signs shorter than their descriptor sets count the missing entries as +1.
+pub fn match_descriptors_signed(
+    query: &[[u8; 128]],
+    query_sign: &[i8],
+    train: &[[u8; 128]],
+    train_sign: &[i8],
+    ratio: f32,
+    mutual: bool,
+) -> Vec<Match> {
+    let class = |s: &[i8], i: usize| s.get(i).copied().unwrap_or(1) < 0;
+    let mut out = Vec::new();
+    for neg in [false, true] {
+        let qi: Vec<usize> = (0..query.len())
+            .filter(|&i| class(query_sign, i) == neg)
+            .collect();
+        let ti: Vec<usize> = (0..train.len())
+            .filter(|&i| class(train_sign, i) == neg)
+            .collect();
+        let q: Vec<[u8; 128]> = qi.iter().map(|&i| query[i]).collect();
+        let t: Vec<[u8; 128]> = ti.iter().map(|&i| train[i]).collect();
+        out.extend(
+            match_descriptors(&q, &t, ratio, mutual)
+                .into_iter()
+                .map(|m| Match {
+                    query: qi[m.query],
+                    train: ti[m.train],
+                    distance: m.distance,
+                }),
+        );
+    }
+    out.sort_by_key(|m| m.query);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
