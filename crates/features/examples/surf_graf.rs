@@ -1,6 +1,6 @@
 //! SIFT and SURF on graf 1→2, 1→3, 1→4 in the same run (not a test).
 //!
-//! `surf_graf [GRAF_DIR] [--threshold T] [--ratio R] [--extended] [--upright] [--signed]`
+//! `surf_graf [GRAF_DIR] [--threshold T] [--ratio R] [--extended] [--upright] [--signed] [--self]`
 //! (the folder defaults to `$GLIDEPATH_DATA/graf`). Per pair and detector it prints the
 //! keypoints, the ratio-test matches, the matches within 3 px of the true homography
 //! ("correct"), the RANSAC homography's worst image-corner error against the truth, and
@@ -288,8 +288,14 @@ fn main() {
     println!("|---|---|---|---|---|---|---|");
     let dims = (f64::from(a.width()), f64::from(a.height()));
     for n in [2, 3, 4] {
-        let b = load(&dir, n);
-        let h = truth(&dir, n);
+        // `--self`: image 1 against itself (a check of the protocol: 100 %).
+        let selfcheck = args.iter().any(|a| a == "--self");
+        let b = if selfcheck { a.clone() } else { load(&dir, n) };
+        let h = if selfcheck {
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        } else {
+            truth(&dir, n)
+        };
         let dims_b = (f64::from(b.width()), f64::from(b.height()));
         let sb = sift.detect_and_compute(&b, None).unwrap();
         let ub = surf.detect_and_compute_signed(&b, None).unwrap();

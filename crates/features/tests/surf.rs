@@ -6,8 +6,7 @@
 
 use glidepath_features::surf::integral::Integral;
 use glidepath_features::{
-    match_descriptors, match_descriptors_signed, FeatureError, Features, Roi, Sift, SiftParams,
-    Surf, SurfParams,
+    match_descriptors, match_descriptors_signed, FeatureError, Features, Roi, Surf, SurfParams,
 };
 use image::GrayImage;
 use proptest::prelude::*;
@@ -390,17 +389,13 @@ fn signed_matching_compares_equal_signs_only() {
 }
 
 #[test]
-fn sift_output_is_unchanged_by_surf_being_built() {
-    // SIFT and SURF share nothing but the crate's types: SIFT on the texture is
-    // deterministic and its count is what it was before SURF existed.
-    let img = texture(240, 200, 7);
-    let a = Sift::new(SiftParams::default())
-        .detect_and_compute(&img, None)
-        .unwrap();
-    let b = Sift::new(SiftParams::default())
-        .detect_and_compute(&img, None)
-        .unwrap();
-    assert_eq!(a, b);
+fn surf_has_its_own_cache_fingerprint() {
+    use glidepath_features::{SIFT_FINGERPRINT, SURF_FINGERPRINT};
+    for f in [SIFT_FINGERPRINT, SURF_FINGERPRINT] {
+        assert_eq!(f.len(), 16);
+        assert!(f.chars().all(|c| c.is_ascii_hexdigit()), "{f}");
+    }
+    assert_ne!(SIFT_FINGERPRINT, SURF_FINGERPRINT);
 }
 
 proptest! {

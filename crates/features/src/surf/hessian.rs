@@ -125,33 +125,110 @@ pub(crate) fn grid(w: usize, h: usize, step: usize) -> (usize, usize) {
     ((w.max(1) - 1) / step + 1, (h.max(1) - 1) / step + 1)
 }
 
+/// Row scratch of [`compute_layer`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct RowScratch {
+    dxx: Vec<i32>,
+    dyy: Vec<i32>,
+    dxy: Vec<i32>,
+}
+
+/// `acc[i] += weight · box(base + i)` for `i < acc.len()`: the box sums of consecutive
+/// pixels of a row, in a loop the compiler vectorises.
+#[inline(always)]
+fn add_box_row(t: &[u32], base: usize, b: &BoxOff, weight: i32, acc: &mut [i32]) {
+    let n = acc.len();
+    let at = |off: isize| &t[(base as isize + off) as usize..][..n];
+    let (br, tr, bl, tl) = (at(b.br), at(b.tr), at(b.bl), at(b.tl));
+    for i in 0..n {
+        let v = br[i]
+            .wrapping_sub(tr[i])
+            .wrapping_sub(bl[i])
+            .wrapping_add(tl[i]) as i32;
+        acc[i] += weight * v;
+    }
+}
+
 /// Fills `layer` with the responses of the filter of side `size` on the grid of step
 /// `step`.
-pub(crate) fn compute_layer(ii: &Integral, size: usize, step: usize, layer: &mut Layer) {
+pub(crate) fn compute_layer(
+    ii: &Integral,
+    size: usize,
+    step: usize,
+    layer: &mut Layer,
+    scratch: &mut RowScratch,
+) {
     let (w, h) = (ii.width(), ii.height());
     let (cols, rows) = grid(w, h, step);
     layer.size = size;
     layer.det.clear();
     layer.det.resize(cols * rows, 0.0);
-    let f = Filter::new(size, ii.stride());
     if w < size || h < size {
         return;
     }
+    let f = Filter::new(size, ii.stride());
     let t = ii.data();
-    let stride = ii.stride() as isize;
+    let stride = ii.stride();
     // Grid indices whose pixel has the filter inside the image.
     let first = f.half.div_ceil(step);
     let last_c = (w - 1 - f.half) / step;
     let last_r = (h - 1 - f.half) / step;
     let w2 = DXY_WEIGHT * DXY_WEIGHT;
+    let a2 = f.inv_area * f.inv_area;
+    if step == 1 {
+        let n = last_c + 1 - first;
+        for buf in [&mut scratch.dxx, &mut scratch.dyy, &mut scratch.dxy] {
+            buf.clear();
+            buf.resize(n, 0);
+        }
+        for r in first..=last_r {
+            let base = r * stride + first;
+            for buf in [&mut scratch.dxx, &mut scratch.dyy, &mut scratch.dxy] {
+                buf.fill(0);
+            }
+            add_box_row(t, base, &f.xx_all, 1, &mut scratch.dxx);
+            add_box_row(t, base, &f.xx_mid, -3, &mut scratch.dxx);
+            add_box_row(t, base, &f.yy_all, 1, &mut scratch.dyy);
+            add_box_row(t, base, &f.yy_mid, -3, &mut scratch.dyy);
+            add_box_row(t, base, &f.xy[0], 1, &mut scratch.dxy);
+            add_box_row(t, base, &f.xy[1], 1, &mut scratch.dxy);
+            add_box_row(t, base, &f.xy[2], -1, &mut scratch.dxy);
+            add_box_row(t, base, &f.xy[3], -1, &mut scratch.dxy);
+            let out = &mut layer.det[r * cols + first..][..n];
+            let (xx, yy, xy) = (&scratch.dxx[..n], &scratch.dyy[..n], &scratch.dxy[..n]);
+            for i in 0..n {
+                let (a, b, c) = (xx[i] as f32, yy[i] as f32, xy[i] as f32);
+                out[i] = (a * b - w2 * c * c) * a2;
+            }
+        }
+        return;
+    }
     for r in first..=last_r {
         let y = (r * step) as isize;
         let out = &mut layer.det[r * cols..(r + 1) * cols];
         for c in first..=last_c {
-            let p = y * stride + (c * step) as isize;
+            let p = y * stride as isize + (c * step) as isize;
             let (dxx, dyy, dxy) = f.responses(t, p);
             out[c] = dxx * dyy - w2 * dxy * dxy;
         }
+    }
+}
+
+/// Fills `layer` from `finer`, the same filter on the grid of half the step: every other
+/// sample of every other row.
+pub(crate) fn subsample_layer(
+    finer: &Layer,
+    finer_cols: usize,
+    cols: usize,
+    rows: usize,
+    layer: &mut Layer,
+) {
+    layer.size = finer.size;
+    layer.det.clear();
+    layer.det.reserve(cols * rows);
+    for r in 0..rows {
+        let row = &finer.det[2 * r * finer_cols..];
+        layer.det.extend((0..cols).map(|c| row[2 * c]));
     }
 }
 
@@ -210,6 +287,20 @@ mod tests {
                 }
             }
             let (a, b, c) = responses_at(&ii, size, x as usize, y as usize).unwrap_or_default();
+            // The row path (step 1) and the strided path (step 3) agree with it.
+            for step in [1usize, 3] {
+                let mut layer = Layer::default();
+                compute_layer(&ii, size, step, &mut layer, &mut RowScratch::default());
+                let (cols, _) = grid(w, h, step);
+                let want = a * b - 0.81 * c * c;
+                if (x as usize) % step == 0 && (y as usize) % step == 0 {
+                    let got = layer.det[(y as usize / step) * cols + x as usize / step];
+                    assert!(
+                        (got - want).abs() <= 1e-3 * want.abs().max(1.0),
+                        "{size} {step}: {got} vs {want}"
+                    );
+                }
+            }
             let n = (size * size) as f32;
             assert!(
                 (a * n - xx as f32).abs() < 0.5,

@@ -37,7 +37,7 @@ use image::GrayImage;
 
 use crate::{FeatureError, Features, KeyPoint, Roi};
 use detect::Point;
-use hessian::{compute_layer, filter_size, grid, responses_at, Layer};
+use hessian::{compute_layer, filter_size, grid, responses_at, subsample_layer, Layer, RowScratch};
 use integral::Integral;
 pub use params::SurfParams;
 use params::{BASE_SCALE, BASE_SIZE};
@@ -63,6 +63,8 @@ pub struct Surf {
     crop: Vec<u8>,
     ii: Integral,
     layers: Vec<Layer>,
+    coarse: Vec<Layer>,
+    rows: RowScratch,
 }
 
 impl Surf {
@@ -231,9 +233,15 @@ impl Surf {
     }
 
     /// The located maxima of all octaves, in octave, interval, row, column order.
+    ///
+    /// An octave's intervals `0, 1, …` use the filters of the previous octave's
+    /// intervals `1, 3, …` on a grid of twice the step, so those are subsampled rather
+    /// than computed again.
     fn detect(&mut self, p: &SurfParams, w: usize, h: usize) -> Vec<Point> {
         let mut points = Vec::new();
         self.layers.resize_with(p.intervals, Layer::default);
+        self.coarse.resize_with(p.intervals, Layer::default);
+        let mut prev_cols = 0;
         for o in 0..p.octaves {
             // The octave needs its third filter inside the image.
             if filter_size(o, 2) > w.min(h) {
@@ -241,9 +249,25 @@ impl Surf {
             }
             let step = p.init_step << o;
             let (cols, rows) = grid(w, h, step);
-            for (i, layer) in self.layers.iter_mut().enumerate() {
-                compute_layer(&self.ii, filter_size(o, i), step, layer);
+            // `layers` holds the previous octave; build this one in `coarse`, then swap.
+            for i in 0..p.intervals {
+                let size = filter_size(o, i);
+                let reuse = o > 0 && 2 * i + 1 < p.intervals;
+                if reuse {
+                    subsample_layer(
+                        &self.layers[2 * i + 1],
+                        prev_cols,
+                        cols,
+                        rows,
+                        &mut self.coarse[i],
+                    );
+                } else {
+                    compute_layer(&self.ii, size, step, &mut self.coarse[i], &mut self.rows);
+                }
+                debug_assert_eq!(self.coarse[i].size, size);
             }
+            std::mem::swap(&mut self.layers, &mut self.coarse);
+            prev_cols = cols;
             detect::find_maxima(
                 &self.layers,
                 cols,

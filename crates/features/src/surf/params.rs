@@ -6,8 +6,9 @@
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurfParams {
     /// Threshold on the approximated Hessian determinant (filter responses normalised by
-    /// the filter area, image intensities in 0..=255), 100. Lower finds more, weaker
-    /// blobs.
+    /// the filter area, image intensities in 0..=255), 50. Lower finds more, weaker
+    /// blobs: on graf 1→2, 100 gives 331 correct matches, 50 gives 464 and 25 gives
+    /// 577, at 0.25×, 0.36× and 0.52× SIFT's time on a 1280 × 720 frame.
     pub hessian_threshold: f32,
     /// Octaves, 4 (filter sizes 9…27, 15…51, 27…99, 51…195).
     pub octaves: usize,
@@ -28,7 +29,7 @@ pub struct SurfParams {
 impl Default for SurfParams {
     fn default() -> Self {
         Self {
-            hessian_threshold: 100.0,
+            hessian_threshold: 50.0,
             octaves: 4,
             intervals: 4,
             init_step: 1,
