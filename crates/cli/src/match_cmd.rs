@@ -1,14 +1,18 @@
-//! `glidepath match IMG1 IMG2 [--json] [--draw out.png]`: SIFT on both images, 2-NN
-//! ratio matching, robust homography; prints keypoints, matches, inliers and the
-//! homography (IMG1 → IMG2), and optionally draws the matches side by side.
+//! `glidepath match IMG1 IMG2 [--features sift|surf|both] [--json] [--draw out.png]`:
+//! SIFT and/or SURF on both images, 2-NN ratio matching (SURF within the sign of the
+//! Laplacian), robust homography; prints keypoints, matches, inliers and the homography
+//! (IMG1 → IMG2), and optionally draws the matches side by side. With `both` each
+//! detector's keypoints are matched within their own kind and the matches pooled before
+//! RANSAC.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
 use glidepath_features::{
-    draw::draw_matches, find_homography, match_descriptors, rgb_to_gray, RansacParams, Sift,
-    SiftParams,
+    draw::draw_matches, find_homography, match_descriptors, match_descriptors_signed, rgb_to_gray,
+    FeatureKind, Features, KeyPoint, Match, RansacParams, Sift, SiftParams, Surf, SurfFeatures,
+    SurfParams,
 };
 
 /// Arguments of `glidepath match`.
@@ -45,6 +49,99 @@ pub struct Args {
     /// Worker threads for SIFT.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Detector(s): sift, surf, or both (each matched within its own kind, the matches
+    /// pooled before RANSAC).
+    #[arg(long, default_value_t = FeatureKind::Sift)]
+    pub features: FeatureKind,
+    /// SURF's threshold on the Hessian determinant (default: `SurfParams`'s).
+    #[arg(long)]
+    pub surf_threshold: Option<f32>,
+}
+
+/// One image's features from the chosen detector(s).
+struct Detected {
+    sift: Features,
+    surf: SurfFeatures,
+    ms_sift: f64,
+    ms_surf: f64,
+}
+
+impl Detected {
+    /// SIFT's keypoints, then SURF's (the indices the pooled matches refer to).
+    fn keypoints(&self) -> Vec<KeyPoint> {
+        let mut k = self.sift.keypoints.clone();
+        k.extend_from_slice(&self.surf.features.keypoints);
+        k
+    }
+}
+
+fn detect(
+    kind: FeatureKind,
+    sift: &mut Sift,
+    surf: &mut Surf,
+    img: &image::GrayImage,
+) -> anyhow::Result<Detected> {
+    let t0 = Instant::now();
+    let s = if kind.uses_sift() {
+        sift.detect_and_compute(img, None)?
+    } else {
+        Features::default()
+    };
+    let t1 = Instant::now();
+    let u = if kind.uses_surf() {
+        surf.detect_and_compute_signed(img, None)?
+    } else {
+        SurfFeatures::default()
+    };
+    let t2 = Instant::now();
+    Ok(Detected {
+        sift: s,
+        surf: u,
+        ms_sift: (t1 - t0).as_secs_f64() * 1e3,
+        ms_surf: (t2 - t1).as_secs_f64() * 1e3,
+    })
+}
+
+/// SIFT matched with SIFT and SURF with SURF (within the Laplacian's sign), pooled with
+/// indices into [`Detected::keypoints`].
+fn pooled_matches(a: &Detected, b: &Detected, ratio: f32, mutual: bool) -> Vec<Match> {
+    let mut m = match_descriptors(&a.sift.descriptors, &b.sift.descriptors, ratio, mutual);
+    let (qa, tb) = (a.sift.keypoints.len(), b.sift.keypoints.len());
+    m.extend(
+        match_descriptors_signed(
+            &a.surf.features.descriptors,
+            &a.surf.laplacian,
+            &b.surf.features.descriptors,
+            &b.surf.laplacian,
+            ratio,
+            mutual,
+        )
+        .into_iter()
+        .map(|x| Match {
+            query: x.query + qa,
+            train: x.train + tb,
+            distance: x.distance,
+        }),
+    );
+    m
+}
+
+fn describe(kind: FeatureKind, d: &Detected) -> String {
+    match kind {
+        FeatureKind::Sift => format!("{} keypoints ({:.1} ms)", d.sift.keypoints.len(), d.ms_sift),
+        FeatureKind::Surf => format!(
+            "{} SURF keypoints ({:.1} ms)",
+            d.surf.features.keypoints.len(),
+            d.ms_surf
+        ),
+        FeatureKind::Both => format!(
+            "{} SIFT keypoints ({:.1} ms) + {} SURF ({:.1} ms)",
+            d.sift.keypoints.len(),
+            d.ms_sift,
+            d.surf.features.keypoints.len(),
+            d.ms_surf
+        ),
+    }
 }
 
 fn load(p: &PathBuf) -> anyhow::Result<image::GrayImage> {
@@ -62,34 +159,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         threads: args.threads.max(1),
         ..SiftParams::default()
     });
-    let t0 = Instant::now();
-    let fa = sift
-        .detect_and_compute(&a, None)
+    let defaults = SurfParams::default();
+    let mut surf = Surf::new(SurfParams {
+        hessian_threshold: args.surf_threshold.unwrap_or(defaults.hessian_threshold),
+        max_features: args.max_features,
+        ..defaults
+    });
+    let kind = args.features;
+    let da = detect(kind, &mut sift, &mut surf, &a)
         .with_context(|| format!("{}", args.img1.display()))?;
-    let t1 = Instant::now();
-    let fb = sift
-        .detect_and_compute(&b, None)
+    let db = detect(kind, &mut sift, &mut surf, &b)
         .with_context(|| format!("{}", args.img2.display()))?;
+    let (ka, kb) = (da.keypoints(), db.keypoints());
     let t2 = Instant::now();
-    let matches = match_descriptors(&fa.descriptors, &fb.descriptors, args.ratio, args.mutual);
+    let matches = pooled_matches(&da, &db, args.ratio, args.mutual);
     let t3 = Instant::now();
     let src: Vec<[f64; 2]> = matches
         .iter()
-        .map(|m| {
-            [
-                f64::from(fa.keypoints[m.query].x),
-                f64::from(fa.keypoints[m.query].y),
-            ]
-        })
+        .map(|m| [f64::from(ka[m.query].x), f64::from(ka[m.query].y)])
         .collect();
     let dst: Vec<[f64; 2]> = matches
         .iter()
-        .map(|m| {
-            [
-                f64::from(fb.keypoints[m.train].x),
-                f64::from(fb.keypoints[m.train].y),
-            ]
-        })
+        .map(|m| [f64::from(kb[m.train].x), f64::from(kb[m.train].y)])
         .collect();
     let rp = RansacParams {
         threshold: args.threshold,
@@ -108,37 +199,49 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok(h) => (Some(h.inliers.as_slice()), Some(&h.h)),
             Err(_) => (None, None),
         };
-        let pic = draw_matches(&a, &fa.keypoints, &b, &fb.keypoints, &matches, mask, h);
+        let pic = draw_matches(&a, &ka, &b, &kb, &matches, mask, h);
         pic.save(path)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if args.json {
+        let mut times = serde_json::Map::new();
+        if kind.uses_sift() {
+            times.insert("sift1".into(), da.ms_sift.into());
+            times.insert("sift2".into(), db.ms_sift.into());
+        }
+        if kind.uses_surf() {
+            times.insert("surf1".into(), da.ms_surf.into());
+            times.insert("surf2".into(), db.ms_surf.into());
+        }
+        times.insert("match".into(), ms(t2, t3).into());
+        times.insert("homography".into(), ms(t3, t4).into());
         let j = serde_json::json!({
-            "image1": {"path": args.img1, "width": a.width(), "height": a.height(), "keypoints": fa.keypoints.len()},
-            "image2": {"path": args.img2, "width": b.width(), "height": b.height(), "keypoints": fb.keypoints.len()},
+            "features": kind.to_string(),
+            "image1": {"path": args.img1, "width": a.width(), "height": a.height(), "keypoints": ka.len(),
+                       "sift_keypoints": da.sift.keypoints.len(), "surf_keypoints": da.surf.features.keypoints.len()},
+            "image2": {"path": args.img2, "width": b.width(), "height": b.height(), "keypoints": kb.len(),
+                       "sift_keypoints": db.sift.keypoints.len(), "surf_keypoints": db.surf.features.keypoints.len()},
             "matches": matches.len(),
             "inliers": inliers,
             "homography": est.as_ref().ok().map(|h| h.h),
             "error": est.as_ref().err().map(|e| e.to_string()),
-            "ms": {"sift1": ms(t0, t1), "sift2": ms(t1, t2), "match": ms(t2, t3), "homography": ms(t3, t4)},
+            "ms": times,
         });
         println!("{}", serde_json::to_string_pretty(&j)?);
     } else {
         println!(
-            "{}: {}×{}, {} keypoints ({:.1} ms)",
+            "{}: {}×{}, {}",
             args.img1.display(),
             a.width(),
             a.height(),
-            fa.keypoints.len(),
-            ms(t0, t1)
+            describe(kind, &da)
         );
         println!(
-            "{}: {}×{}, {} keypoints ({:.1} ms)",
+            "{}: {}×{}, {}",
             args.img2.display(),
             b.width(),
             b.height(),
-            fb.keypoints.len(),
-            ms(t1, t2)
+            describe(kind, &db)
         );
         println!(
             "matches (ratio {}{}): {} ({:.1} ms)",

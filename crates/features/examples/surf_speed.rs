@@ -3,8 +3,9 @@
 //!
 //! `surf_speed IMG [--size WxH] [--reps N] [--threshold T] [--upright] [--extended]`:
 //! the image is converted to gray and resized to `WxH` (1280x720 by default), each
-//! detector runs `N` times (5), and the minimum and median milliseconds of each and the
-//! ratio of the medians SURF / SIFT are printed.
+//! detector runs `N` times (5, the two alternating), and the minimum and median wall
+//! and thread-CPU milliseconds of each and the ratios of the medians SURF / SIFT are
+//! printed (on a shared machine the CPU-time ratio is the one to read).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use std::time::Instant;
@@ -17,6 +18,14 @@ fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
         .unwrap_or(default)
+}
+
+/// CPU time of the calling thread, ms (Linux; 0 elsewhere).
+fn thread_cpu_ms() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .map_or(0.0, |ns| ns * 1e-6)
 }
 
 fn stats(mut v: Vec<f64>) -> (f64, f64) {
@@ -54,29 +63,41 @@ fn main() {
         extended: args.iter().any(|a| a == "--extended"),
         ..SurfParams::default()
     });
-    let (mut ts, mut tu) = (Vec::new(), Vec::new());
+    let (mut ts, mut tu, mut cs, mut cu) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut ns, mut nu) = (0, 0);
     for _ in 0..reps {
-        let t0 = Instant::now();
+        let (t0, c0) = (Instant::now(), thread_cpu_ms());
         ns = sift
             .detect_and_compute(&gray, None)
             .unwrap()
             .keypoints
             .len();
-        let t1 = Instant::now();
+        let (t1, c1) = (Instant::now(), thread_cpu_ms());
         nu = surf
             .detect_and_compute(&gray, None)
             .unwrap()
             .keypoints
             .len();
-        let t2 = Instant::now();
+        let (t2, c2) = (Instant::now(), thread_cpu_ms());
         ts.push((t1 - t0).as_secs_f64() * 1e3);
         tu.push((t2 - t1).as_secs_f64() * 1e3);
+        cs.push(c1 - c0);
+        cu.push(c2 - c1);
     }
     let (smin, smed) = stats(ts);
     let (umin, umed) = stats(tu);
+    let (scmin, scmed) = stats(cs);
+    let (ucmin, ucmed) = stats(cu);
     println!("frame {w}x{h}, {reps} repetitions, one thread");
-    println!("SIFT: {ns} keypoints, min {smin:.1} ms, median {smed:.1} ms");
-    println!("SURF: {nu} keypoints, min {umin:.1} ms, median {umed:.1} ms");
-    println!("ratio SURF/SIFT (medians): {:.3}", umed / smed);
+    println!(
+        "SIFT: {ns} keypoints, wall min {smin:.1} median {smed:.1} ms, CPU min {scmin:.1} median {scmed:.1} ms"
+    );
+    println!(
+        "SURF: {nu} keypoints, wall min {umin:.1} median {umed:.1} ms, CPU min {ucmin:.1} median {ucmed:.1} ms"
+    );
+    println!(
+        "ratio SURF/SIFT (medians): wall {:.3}, CPU {:.3}",
+        umed / smed,
+        ucmed / scmed
+    );
 }
