@@ -1,6 +1,7 @@
 //! SIFT and SURF on graf 1→2, 1→3, 1→4 in the same run (not a test).
 //!
-//! `surf_graf [GRAF_DIR] [--threshold T] [--ratio R] [--extended] [--upright] [--signed] [--self]`
+//! `surf_graf [GRAF_DIR] [--threshold T] [--ratio R] [--extended] [--upright] [--signed] [--self] [--diag]`
+//! (`--diag`: position error and size ratio of the correct matches)
 //! (the folder defaults to `$GLIDEPATH_DATA/graf`). Per pair and detector it prints the
 //! keypoints, the ratio-test matches, the matches within 3 px of the true homography
 //! ("correct"), the RANSAC homography's worst image-corner error against the truth, and
@@ -330,6 +331,35 @@ fn main() {
             dims_b,
             |k| f64::from(k.size) * 1.2 / 9.0,
         );
+        if args.iter().any(|a| a == "--diag") {
+            // Correct matches: position error and size ratio against the mapping's scale.
+            for (name, fa, fb, m) in [
+                ("SIFT", &sa, &sb, &ms),
+                ("SURF", &ua.features, &ub.features, &mu),
+            ] {
+                let mut pos = Vec::new();
+                let mut rat = Vec::new();
+                for x in m.iter() {
+                    let p = fa.keypoints[x.query];
+                    let q = fb.keypoints[x.train];
+                    let t = project(&h, [f64::from(p.x), f64::from(p.y)]).unwrap();
+                    let e = (t[0] - f64::from(q.x)).hypot(t[1] - f64::from(q.y));
+                    if e < 3.0 {
+                        let j = jacobian(&h, [f64::from(p.x), f64::from(p.y)]);
+                        let sc = (j[0][0] * j[1][1] - j[0][1] * j[1][0]).abs().sqrt();
+                        pos.push(e);
+                        rat.push(f64::from(q.size) / f64::from(p.size) / sc);
+                    }
+                }
+                pos.sort_by(f64::total_cmp);
+                rat.sort_by(f64::total_cmp);
+                let q = |v: &[f64], f: f64| v[((v.len() - 1) as f64 * f) as usize];
+                println!(
+                    "diag 1→{n} {name}: position error median {:.2} p90 {:.2}; size ratio / mapped scale p10 {:.3} median {:.3} p90 {:.3}",
+                    q(&pos, 0.5), q(&pos, 0.9), q(&rat, 0.1), q(&rat, 0.5), q(&rat, 0.9)
+                );
+            }
+        }
         for (name, fa, fb, m, r) in [
             ("SIFT", &sa, &sb, &ms, rs),
             ("SURF", &ua.features, &ub.features, &mu, ru),

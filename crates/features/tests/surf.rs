@@ -318,11 +318,12 @@ fn roi_and_budget() {
             "{k:?}"
         );
     }
-    // Small keypoints deep inside are found as on the whole image.
+    // Keypoints deep inside, of the first two octaves' sizes, are found as on the whole
+    // image (the octaves sample the same pixels).
     let deep: Vec<_> = all
         .keypoints
         .iter()
-        .filter(|k| k.x > 90.0 && k.x < 150.0 && k.y > 80.0 && k.y < 120.0 && k.size < 16.0)
+        .filter(|k| k.x > 90.0 && k.x < 150.0 && k.y > 80.0 && k.y < 120.0 && k.size < 30.0)
         .collect();
     assert!(!deep.is_empty());
     for k in &deep {
@@ -330,7 +331,10 @@ fn roi_and_budget() {
             inside
                 .keypoints
                 .iter()
-                .any(|q| (q.x - k.x).hypot(q.y - k.y) < 1e-3 && q.size == k.size),
+                .any(|q| (q.x - k.x).hypot(q.y - k.y) < 1e-3
+                    && q.size == k.size
+                    && q.response == k.response
+                    && q.angle == k.angle),
             "{k:?}"
         );
     }

@@ -42,8 +42,12 @@ use integral::Integral;
 pub use params::SurfParams;
 use params::{BASE_SCALE, BASE_SIZE};
 
-/// Margin (input pixels) kept around a region of interest so that keypoints near its
-/// edge still see their neighbourhood.
+/// Margin (input pixels) kept around a region of interest, as SIFT's. Keypoints whose
+/// filters and windows fit inside the grown region are found and described as on the
+/// whole image; larger ones near the region's edge may be missed or differ (the 27 × 27
+/// filter reaches 13 px, a descriptor window 10·√2 s). The grown region's origin is
+/// rounded down to the coarsest sampling step, so the octaves' grids are the whole
+/// image's.
 pub const ROI_MARGIN: u32 = 24;
 
 /// SURF output with the sign of the Laplacian of every keypoint.
@@ -150,9 +154,12 @@ impl Surf {
                 if r.x1 <= r.x0 || r.y1 <= r.y0 {
                     return Ok(SurfFeatures::default());
                 }
+                // The grown region starts on a multiple of the coarsest octave's step, so
+                // every octave samples the same pixels as on the whole image.
+                let align = (p.init_step << (p.octaves - 1)).min(1 << 20) as u32;
                 let c = Roi {
-                    x0: r.x0.saturating_sub(ROI_MARGIN),
-                    y0: r.y0.saturating_sub(ROI_MARGIN),
+                    x0: r.x0.saturating_sub(ROI_MARGIN) / align * align,
+                    y0: r.y0.saturating_sub(ROI_MARGIN) / align * align,
                     x1: r.x1.saturating_add(ROI_MARGIN).min(iw),
                     y1: r.y1.saturating_add(ROI_MARGIN).min(ih),
                 };
