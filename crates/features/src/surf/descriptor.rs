@@ -8,7 +8,7 @@
 //! already are to a brightness offset), and quantised to bytes.
 
 use super::integral::Integral;
-use super::orient::{haar, haar_half};
+use super::orient::{haar, haar_half, round_i64};
 use super::params::{DESC_HAAR, DESC_REGIONS, DESC_SAMPLES, DESC_SIGMA, QUANT_OFFSET, QUANT_SCALE};
 
 /// Samples per window side (20).
@@ -55,8 +55,8 @@ pub(crate) fn compute_float(
         for i in 0..SIDE {
             let u = offset(i);
             // The sample in image pixels: window axis u along the orientation.
-            let px = (x + s * (cos * u - sin * v)).round() as i64;
-            let py = (y + s * (sin * u + cos * v)).round() as i64;
+            let px = round_i64(x + s * (cos * u - sin * v));
+            let py = round_i64(y + s * (sin * u + cos * v));
             let (hx, hy) = haar(ii, px, py, k);
             let g = w[j * SIDE + i];
             let rx = g * (cos * hx + sin * hy);

@@ -161,11 +161,13 @@ pub(crate) fn compute_layer(
     let (w, h) = (ii.width(), ii.height());
     let (cols, rows) = grid(w, h, step);
     layer.size = size;
-    layer.det.clear();
-    layer.det.resize(cols * rows, 0.0);
     if w < size || h < size {
+        layer.det.clear();
+        layer.det.resize(cols * rows, 0.0);
         return;
     }
+    // Only the border, where the filter does not fit, is zeroed; the rest is written.
+    layer.det.resize(cols * rows, 0.0);
     let f = Filter::new(size, ii.stride());
     let t = ii.data();
     let stride = ii.stride();
@@ -173,6 +175,17 @@ pub(crate) fn compute_layer(
     let first = f.half.div_ceil(step);
     let last_c = (w - 1 - f.half) / step;
     let last_r = (h - 1 - f.half) / step;
+    if first > last_c || first > last_r {
+        layer.det.fill(0.0);
+        return;
+    }
+    layer.det[..first * cols].fill(0.0);
+    layer.det[(last_r + 1) * cols..].fill(0.0);
+    for r in first..=last_r {
+        let row = &mut layer.det[r * cols..(r + 1) * cols];
+        row[..first].fill(0.0);
+        row[last_c + 1..].fill(0.0);
+    }
     let w2 = DXY_WEIGHT * DXY_WEIGHT;
     let a2 = f.inv_area * f.inv_area;
     if step == 1 {

@@ -26,11 +26,14 @@ impl Integral {
         let stride = w + 1;
         self.w = w;
         self.h = h;
-        self.data.clear();
+        // Every entry is written below (row 0 and column 0 are zeros), so the storage is
+        // only resized, not cleared.
         self.data.resize(stride * (h + 1), 0);
+        self.data[..stride].fill(0);
         for y in 0..h {
             let row = &gray[y * w..(y + 1) * w];
             let (prev, cur) = self.data[y * stride..(y + 2) * stride].split_at_mut(stride);
+            cur[0] = 0;
             let mut acc = 0u32;
             for x in 0..w {
                 acc = acc.wrapping_add(u32::from(row[x]));

@@ -14,11 +14,30 @@ use super::params::{ORI_HAAR, ORI_RADIUS, ORI_SIGMA, ORI_WINDOW};
 pub(crate) fn haar(ii: &Integral, x: i64, y: i64, k: i64) -> (f32, f32) {
     let (w, h) = (ii.width() as i64, ii.height() as i64);
     if x - k >= 0 && y - k >= 0 && x + k < w && y + k < h {
+        // The four boxes share corners: 12 table entries instead of 16.
         let (x, y, k) = (x as usize, y as usize, k as usize);
-        let right = ii.sum_inside(x + 1, y - k, x + k + 1, y + k + 1);
-        let left = ii.sum_inside(x - k, y - k, x, y + k + 1);
-        let down = ii.sum_inside(x - k, y + 1, x + k + 1, y + k + 1);
-        let up = ii.sum_inside(x - k, y - k, x + k + 1, y);
+        let st = ii.stride();
+        let t = ii.data();
+        let (x0, x1, x2, x3) = (x - k, x, x + 1, x + k + 1);
+        let (r0, r1, r2, r3) = ((y - k) * st, y * st, (y + 1) * st, (y + k + 1) * st);
+        let g = |r: usize, c: usize| t[r + c];
+        let (a33, a30, a03, a00) = (g(r3, x3), g(r0, x3), g(r3, x0), g(r0, x0));
+        let right = a33
+            .wrapping_sub(a30)
+            .wrapping_sub(g(r3, x2))
+            .wrapping_add(g(r0, x2));
+        let left = g(r3, x1)
+            .wrapping_sub(g(r0, x1))
+            .wrapping_sub(a03)
+            .wrapping_add(a00);
+        let down = a33
+            .wrapping_sub(g(r2, x3))
+            .wrapping_sub(a03)
+            .wrapping_add(g(r2, x0));
+        let up = g(r1, x3)
+            .wrapping_sub(a30)
+            .wrapping_sub(g(r1, x0))
+            .wrapping_add(a00);
         (right as f32 - left as f32, down as f32 - up as f32)
     } else {
         let right = ii.sum(x + 1, y - k, x + k + 1, y + k + 1);
@@ -26,6 +45,47 @@ pub(crate) fn haar(ii: &Integral, x: i64, y: i64, k: i64) -> (f32, f32) {
         let down = ii.sum(x - k, y + 1, x + k + 1, y + k + 1);
         let up = ii.sum(x - k, y - k, x + k + 1, y);
         (right as f32 - left as f32, down as f32 - up as f32)
+    }
+}
+
+/// `v` rounded to the nearest integer (halves up), without a libm call.
+#[inline(always)]
+pub(crate) fn round_i64(v: f32) -> i64 {
+    let t = v + 0.5;
+    let i = t as i64;
+    if (i as f32) > t {
+        i - 1
+    } else {
+        i
+    }
+}
+
+/// `atan2(y, x)` in (−π, π] to about 1e-5 rad (a minimax polynomial for atan on
+/// [0, 1] and the octant symmetries), without a libm call.
+#[inline]
+pub(crate) fn fast_atan2(y: f32, x: f32) -> f32 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (num, den) = if ay > ax { (ax, ay) } else { (ay, ax) };
+    if den == 0.0 {
+        return 0.0;
+    }
+    let z = num / den;
+    let z2 = z * z;
+    let mut a = z
+        * (0.999_977_26
+            + z2 * (-0.332_623_47
+                + z2 * (0.193_543_46
+                    + z2 * (-0.116_432_87 + z2 * (0.052_653_32 - 0.011_721_2 * z2)))));
+    if ay > ax {
+        a = std::f32::consts::FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = std::f32::consts::PI - a;
+    }
+    if y < 0.0 {
+        -a
+    } else {
+        a
     }
 }
 
@@ -65,18 +125,18 @@ pub(crate) fn orientation(
     let k = haar_half(ORI_HAAR * s);
     scratch.clear();
     for &(i, j, g) in circle() {
-        let px = (x + i as f32 * s).round() as i64;
-        let py = (y + j as f32 * s).round() as i64;
+        let px = round_i64(x + i as f32 * s);
+        let py = round_i64(y + j as f32 * s);
         let (dx, dy) = haar(ii, px, py, k);
         let (dx, dy) = (dx * g, dy * g);
         if dx != 0.0 || dy != 0.0 {
-            scratch.push((dy.atan2(dx), dx, dy));
+            scratch.push((fast_atan2(dy, dx), dx, dy));
         }
     }
     if scratch.is_empty() {
         return 0.0;
     }
-    scratch.sort_by(|a, b| a.0.total_cmp(&b.0));
+    scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
     // Windows [a_j, a_j + π/3) starting at each response's angle, the list wrapped once
     // round the circle; two pointers keep the running sum.
     let n = scratch.len();
@@ -108,4 +168,26 @@ pub(crate) fn orientation(
         sy -= f64::from(e.2);
     }
     (best.2.atan2(best.1) as f32).rem_euclid(tau)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_atan2_and_rounding_agree_with_libm() {
+        let mut worst = 0f32;
+        for i in 0..720 {
+            for r in [1e-3f32, 1.0, 250.0] {
+                let a = i as f32 * 0.5f32.to_radians() + 0.001;
+                let (y, x) = (r * a.sin(), r * a.cos());
+                worst = worst.max((fast_atan2(y, x) - y.atan2(x)).abs());
+            }
+        }
+        assert!(worst < 2e-5, "{worst}");
+        assert_eq!(fast_atan2(0.0, 0.0), 0.0);
+        for v in [-3.5f32, -2.5, -2.4, -0.5, -0.2, 0.0, 0.49, 0.5, 1.5, 7.9] {
+            assert_eq!(round_i64(v), (v + 0.5).floor() as i64, "{v}");
+        }
+    }
 }
