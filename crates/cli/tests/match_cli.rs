@@ -81,7 +81,10 @@ fn each_feature_kind_finds_the_shift() {
     }
     assert!(inliers["surf"] >= 20, "{inliers:?}");
     // "both" pools the two kinds' matches.
-    assert!(inliers["both"] > inliers["sift"].max(inliers["surf"]), "{inliers:?}");
+    assert!(
+        inliers["both"] > inliers["sift"].max(inliers["surf"]),
+        "{inliers:?}"
+    );
     let bad = Command::new(env!("CARGO_BIN_EXE_glidepath"))
         .arg("match")
         .arg(&a)
