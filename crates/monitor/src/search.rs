@@ -34,9 +34,10 @@ type M3 = [[f64; 3]; 3];
 use crate::raster::gray_crop;
 use crate::verify::{masked_band_pass, BandPassed};
 
-/// The frame is searched at most this wide (an integer downscale): a
-/// 1920-pixel frame at half size, where a runway 20 pixels across is still 10.
-pub(crate) const SEARCH_WIDTH_PX: u32 = 960;
+/// The finest level of the search is at most this wide (an integer
+/// downscale): a full-HD frame at full size, so that the small templates of a
+/// runway 15 pixels across keep every pixel it has.
+pub(crate) const SEARCH_WIDTH_PX: u32 = 1920;
 /// Scales of each reference tried, relative to its own pixels: `SCALES`
 /// steps from `MIN_SCALE` to `MAX_SCALE`, evenly in log. Runways at other
 /// scales are left to SIFT and to the other references.
@@ -56,8 +57,9 @@ const MIN_TEXTURED_PX: usize = 40;
 /// (up to `LEVELS - 1` beyond the searched size's) that keeps its shorter
 /// side at least `LEVEL_SIDE_PX`: a large template has pixels to spare, and
 /// the FFT's cost goes with the frame's area. Small templates, the far
-/// runways, keep the searched size.
-const LEVELS: u32 = 3;
+/// runways, keep the finest level. For a 1920-pixel frame the levels are
+/// the full size, ½, ⅓ and ¼.
+const LEVELS: u32 = 4;
 const LEVEL_SIDE_PX: f64 = 24.0;
 /// A template larger than this fraction of the frame on either side is not
 /// tried: such a runway gives SIFT matches enough.
