@@ -194,7 +194,7 @@ impl ReferenceLibrary {
                 }
             };
             let path = cache_path(i, &img);
-            let cached = path.as_deref().and_then(read_cache);
+            let cached = path.as_deref().and_then(|p| read_cache(p, w, h));
             let features = match cached {
                 Some(f) => {
                     from_cache += 1;
@@ -279,7 +279,12 @@ fn cache_key(file_hash: u64, img: &GrayImage, params: &SiftParams) -> u64 {
 
 const MAGIC: &[u8; 8] = b"GPSIFT01";
 
-fn read_cache(path: &Path) -> Option<Features> {
+/// The features cached at `path` for a `w` × `h` reference, or None when the
+/// file is missing, torn or holds a keypoint no SIFT run on that image can
+/// give (a NaN or infinite value, a position off the image, a size that is
+/// not positive, an angle outside [0, 360]): such a cache is recomputed and
+/// written again instead of trusted.
+fn read_cache(path: &Path, w: u32, h: u32) -> Option<Features> {
     let bytes = std::fs::read(path).ok()?;
     if bytes.len() < 16 || &bytes[..8] != MAGIC {
         return None;
@@ -305,7 +310,22 @@ fn read_cache(path: &Path) -> Option<Features> {
         d.copy_from_slice(&b[24..]);
         f.descriptors.push(d);
     }
-    Some(f)
+    f.keypoints
+        .iter()
+        .all(|k| plausible_keypoint(k, w, h))
+        .then_some(f)
+}
+
+/// Whether `k` could come from SIFT on a `w` × `h` image.
+fn plausible_keypoint(k: &KeyPoint, w: u32, h: u32) -> bool {
+    let finite = [k.x, k.y, k.size, k.angle, k.response]
+        .iter()
+        .all(|v| v.is_finite());
+    finite
+        && (0.0..=w as f32).contains(&k.x)
+        && (0.0..=h as f32).contains(&k.y)
+        && k.size > 0.0
+        && (0.0..=360.0).contains(&k.angle)
 }
 
 fn write_cache(path: &Path, f: &Features) {
@@ -398,9 +418,30 @@ mod tests {
             descriptors: vec![[7u8; 128]],
         };
         write_cache(&p, &f);
-        assert_eq!(read_cache(&p), Some(f));
+        assert_eq!(read_cache(&p, 8, 8), Some(f.clone()));
         std::fs::write(&p, b"GPSIFT01garbage").unwrap();
-        assert_eq!(read_cache(&p), None);
+        assert_eq!(read_cache(&p, 8, 8), None);
+        // A cache that no SIFT run on the image could have written is not
+        // trusted: NaN or infinite values, a position off the image, a bad
+        // size or angle.
+        let bad: [fn(&mut KeyPoint); 6] = [
+            |k| k.x = f32::NAN,
+            |k| k.response = f32::INFINITY,
+            |k| k.y = 9.0,
+            |k| k.x = -0.5,
+            |k| k.size = 0.0,
+            |k| k.angle = 400.0,
+        ];
+        for (i, spoil) in bad.iter().enumerate() {
+            let mut g = f.clone();
+            spoil(&mut g.keypoints[0]);
+            write_cache(&p, &g);
+            assert_eq!(
+                read_cache(&p, 8, 8),
+                None,
+                "spoilt keypoint {i} was trusted"
+            );
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 
