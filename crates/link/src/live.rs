@@ -535,9 +535,10 @@ pub fn run_live_with(
                 }
                 // The go-around is armed by an ABORT the evidence backs: the
                 // counter at or below the monitor's abort threshold, or the
-                // decision gate, or the silent-link fail-safe. Other ABORTs (the
-                // state before any evidence, a stale detection) are reported
-                // with the go-around held.
+                // decision gate, or the silent-link fail-safe. Other ABORTs (a
+                // stale detection, a configured fail-safe) are reported with the
+                // go-around held. (Before any evidence the monitor reports
+                // STANDBY, not ABORT.)
                 let armed = decision == Decision::Abort
                     && (rec.decision != Decision::Abort
                         || rec.counter <= opts.evidence_counter

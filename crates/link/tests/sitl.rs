@@ -213,8 +213,14 @@ fn nominal_approach_lands_without_go_around() {
     common_checks(&r);
     let t = texts(&r.peer);
     assert!(t.iter().any(|s| s.starts_with("GP LAND")), "{t:?}");
-    // The monitor starts an approach in ABORT until it has evidence; that
-    // ABORT is reported as held, never as a go-around.
+    // The monitor starts an approach in STANDBY until it has evidence: no
+    // ABORT reaches the autopilot before the first LAND.
+    let first_land = t.iter().position(|s| s.starts_with("GP LAND")).unwrap();
+    assert!(
+        !t[..first_land].iter().any(|s| s.starts_with("GP ABORT")),
+        "{t:?}"
+    );
+    // Any later ABORT (a stale detection) is reported as held, never as a go-around.
     assert!(
         t.iter()
             .filter(|s| s.starts_with("GP ABORT"))

@@ -33,7 +33,8 @@ pub struct Evidence {
 pub struct DecisionEngine {
     cfg: DecisionConfig,
     counter: i64,
-    /// Hysteresis state in default mode (LAND or ABORT).
+    /// Hysteresis state in default mode: STANDBY until the evidence first
+    /// reaches a threshold on this approach, then LAND or ABORT.
     state: Decision,
     frozen: Option<Decision>,
     /// When the gate was first reached on this approach (frame time, seconds).
@@ -41,6 +42,8 @@ pub struct DecisionEngine {
     /// When the detection went stale (frame time, seconds), while it is.
     stale_since: Option<f64>,
     was_active: bool,
+    /// This approach has produced evidence (a runway box or a fresh detection).
+    evidence_seen: bool,
 }
 
 impl DecisionEngine {
@@ -49,11 +52,12 @@ impl DecisionEngine {
         Self {
             cfg,
             counter: 0,
-            state: Decision::Abort,
+            state: Decision::Standby,
             frozen: None,
             gate_t: None,
             stale_since: None,
             was_active: false,
+            evidence_seen: false,
         }
     }
 
@@ -67,7 +71,21 @@ impl DecisionEngine {
         self.frozen
     }
 
+    /// Whether this approach has produced evidence yet: a runway box (detected
+    /// or tracked) or a fresh detection since activation.
+    pub fn evidence_seen(&self) -> bool {
+        self.evidence_seen
+    }
+
     /// Consumes one frame's evidence and returns the decision after it.
+    ///
+    /// After activation the decision is STANDBY, not ABORT, until there is
+    /// evidence: in paper mode the first runway box; in default mode the
+    /// counter first reaching `land_above` (LAND) or `abort_below` (ABORT)
+    /// with a box seen. Nothing has been seen to abort on before that. The
+    /// fail-safes still apply (a broken frame or a telemetry gap reports its
+    /// configured action, never LAND), and reaching the decision gate
+    /// undecided freezes ABORT as before.
     pub fn update(&mut self, ev: &Evidence) -> Decision {
         if !ev.active {
             if ev.telemetry_gap.is_none() {
@@ -79,10 +97,17 @@ impl DecisionEngine {
             // Rising edge of activation: a new approach starts from scratch.
             self.was_active = true;
             self.counter = 0;
-            self.state = Decision::Abort;
+            self.state = Decision::Standby;
             self.frozen = None;
             self.gate_t = None;
             self.stale_since = None;
+            self.evidence_seen = false;
+        }
+        if ev.decode_failure.is_none()
+            && ev.telemetry_gap.is_none()
+            && (ev.bbox.is_some() || ev.fresh_detection)
+        {
+            self.evidence_seen = true;
         }
         match self.cfg.mode {
             DecisionMode::Paper => self.update_paper(ev),
@@ -105,6 +130,11 @@ impl DecisionEngine {
         if let Some(action) = ev.telemetry_gap {
             // Nor a telemetry gap: missing data never produces LAND.
             return Self::fail_safe(action);
+        }
+        if !self.evidence_seen {
+            // No box yet: the counter is 0, which the paper reads as LAND.
+            // Nothing has been seen, so report STANDBY instead.
+            return Decision::Standby;
         }
         if let Some(b) = ev.bbox {
             if point_in_box(ev.point, &b, 0.0) {
@@ -142,7 +172,9 @@ impl DecisionEngine {
                     self.state = Decision::Abort;
                 }
             }
-        } else if self.stale_since.is_none() {
+        } else if self.stale_since.is_none() && self.evidence_seen {
+            // (Only evidence that existed can go stale: the frames before the
+            // first one are not a stale spell.)
             self.stale_since = Some(ev.time_s);
         }
         if let Some(b) = ev.bbox {
@@ -156,6 +188,14 @@ impl DecisionEngine {
         match self.state {
             Decision::Land if self.counter <= self.cfg.abort_below => self.state = Decision::Abort,
             Decision::Abort if self.counter >= self.cfg.land_above => self.state = Decision::Land,
+            // Undecided (no evidence yet, or not enough of it either way):
+            // STANDBY until the counter first reaches a threshold.
+            Decision::Standby if self.evidence_seen && self.counter >= self.cfg.land_above => {
+                self.state = Decision::Land
+            }
+            Decision::Standby if self.evidence_seen && self.counter <= self.cfg.abort_below => {
+                self.state = Decision::Abort
+            }
             _ => {}
         }
         let mut out = self.state;
@@ -264,9 +304,10 @@ mod tests {
         let cfg = DecisionConfig::default();
         let (up, down) = (cfg.land_above, cfg.abort_below);
         let mut e = DecisionEngine::new(cfg);
-        // Not cleared until `land_above` in-box frames.
+        // Not cleared until `land_above` in-box frames (STANDBY until then:
+        // not enough evidence either way).
         for i in 1..up {
-            assert_eq!(e.update(&ev(Some(B), IN)), Decision::Abort, "frame {i}");
+            assert_eq!(e.update(&ev(Some(B), IN)), Decision::Standby, "frame {i}");
         }
         assert_eq!(e.update(&ev(Some(B), IN)), Decision::Land);
         // One outlier frame does not flip it.
@@ -548,6 +589,89 @@ mod tests {
     }
 
     #[test]
+    fn standby_before_the_first_evidence_in_both_modes() {
+        for mode in [DecisionMode::Paper, DecisionMode::Default] {
+            let mut e = DecisionEngine::new(DecisionConfig {
+                mode,
+                ..Default::default()
+            });
+            // Active, no runway seen: STANDBY, not ABORT (nor the paper's LAND
+            // on a counter of 0).
+            let mut none = ev(None, IN);
+            none.fresh_detection = false;
+            for i in 0..5 {
+                assert_eq!(e.update(&none), Decision::Standby, "{mode:?} frame {i}");
+                assert!(!e.evidence_seen());
+            }
+            // The fail-safes still report their action before any evidence.
+            let mut broken = none;
+            broken.decode_failure = Some(StaleAction::Abort);
+            assert_eq!(e.update(&broken), Decision::Abort, "{mode:?}");
+            let mut gap = none;
+            gap.telemetry_gap = Some(StaleAction::Abort);
+            assert_eq!(e.update(&gap), Decision::Abort, "{mode:?}");
+            assert!(!e.evidence_seen());
+            // The first box is evidence.
+            e.update(&ev(Some(B), IN));
+            assert!(e.evidence_seen());
+        }
+    }
+
+    #[test]
+    fn default_aborts_once_the_counter_reaches_abort_below() {
+        let cfg = DecisionConfig::default();
+        let down = cfg.abort_below;
+        let mut e = DecisionEngine::new(cfg);
+        // The point outside the box from the start: STANDBY while the counter
+        // falls, ABORT when it reaches `abort_below`.
+        for c in 1..-down {
+            assert_eq!(e.update(&ev(Some(B), OUT)), Decision::Standby);
+            assert_eq!(e.counter(), -c);
+        }
+        assert_eq!(e.update(&ev(Some(B), OUT)), Decision::Abort);
+        assert_eq!(e.counter(), down);
+        // Decided now: evidence lost is today's behaviour (ABORT stays).
+        let mut stale = ev(None, IN);
+        stale.fresh_detection = false;
+        assert_eq!(e.update(&stale), Decision::Abort);
+    }
+
+    #[test]
+    fn a_gate_reached_without_evidence_freezes_abort() {
+        let mut e = DecisionEngine::new(DecisionConfig::default());
+        let mut none = ev(None, IN);
+        none.fresh_detection = false;
+        assert_eq!(e.update(&none), Decision::Standby);
+        let mut g = none;
+        g.at_gate = true;
+        g.time_s = 1.0;
+        assert_eq!(e.update(&g), Decision::Abort);
+        assert_eq!(e.frozen(), Some(Decision::Abort));
+    }
+
+    #[test]
+    fn a_late_first_detection_is_not_forgotten_evidence() {
+        // No detection for longer than `forget_after_s` before the first one:
+        // that is no stale spell, the first frames are counted as usual.
+        let cfg = DecisionConfig::default();
+        let mut e = DecisionEngine::new(cfg.clone());
+        let mut none = ev(None, IN);
+        none.fresh_detection = false;
+        assert_eq!(e.update(&none), Decision::Standby);
+        let mut t = cfg.forget_after_s + 1.0;
+        for _ in 0..cfg.land_above {
+            let mut f = ev(Some(B), IN);
+            f.time_s = t;
+            t += 0.2;
+            e.update(&f);
+        }
+        assert_eq!(e.counter(), cfg.land_above);
+        let mut f = ev(Some(B), IN);
+        f.time_s = t;
+        assert_eq!(e.update(&f), Decision::Land);
+    }
+
+    #[test]
     fn reactivation_starts_over() {
         let mut e = DecisionEngine::new(DecisionConfig::default());
         for _ in 0..10 {
@@ -557,7 +681,8 @@ mod tests {
         let mut off = ev(None, IN);
         off.active = false;
         assert_eq!(e.update(&off), Decision::Standby);
-        e.update(&ev(Some(B), IN));
+        // A new approach is undecided again: STANDBY, not the old ABORT.
+        assert_eq!(e.update(&ev(Some(B), IN)), Decision::Standby);
         assert_eq!(e.counter(), 1);
     }
 }
