@@ -5,7 +5,7 @@ use glidepath_sim::{
     render_scenario, render_suite, suite_plan, Profile, SimConfig, Textures, Weather,
 };
 use indicatif::{ProgressBar, ProgressStyle};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `glidepath sim`.
 #[derive(clap::Args)]
@@ -53,9 +53,128 @@ pub struct Args {
     /// Render the standard suite into OUT.
     #[arg(long)]
     pub suite: bool,
+    /// Clear what an earlier `sim` wrote into a non-empty OUT (frames/, refs/,
+    /// the scenario files; with --suite the suite's scenario directories and
+    /// refs/) before writing. Without it a non-empty OUT is refused.
+    #[arg(long)]
+    pub force: bool,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// The files `sim` writes in a scenario directory.
+const SCENARIO_FILES: [&str; 5] = [
+    "telemetry.csv",
+    "truth.csv",
+    "camera.json",
+    "runway.json",
+    "scenario.json",
+];
+/// The directories `sim` writes in a scenario directory.
+const SCENARIO_DIRS: [&str; 2] = ["frames", "refs"];
+
+/// Removes `p` (a file, a directory with everything in it, or a link, not
+/// followed) if it exists; says whether it did.
+fn remove(p: &Path) -> anyhow::Result<bool> {
+    let Ok(meta) = std::fs::symlink_metadata(p) else {
+        return Ok(false);
+    };
+    if meta.is_dir() {
+        std::fs::remove_dir_all(p)
+    } else {
+        std::fs::remove_file(p)
+    }
+    .with_context(|| format!("--force: cannot remove {}", p.display()))?;
+    Ok(true)
+}
+
+/// Removes what `sim` writes into the scenario directory `dir`; returns the
+/// names removed.
+fn clear_scenario(dir: &Path) -> anyhow::Result<Vec<String>> {
+    let mut gone = Vec::new();
+    for name in SCENARIO_DIRS.iter().chain(SCENARIO_FILES.iter()) {
+        if remove(&dir.join(name))? {
+            gone.push(name.to_string());
+        }
+    }
+    Ok(gone)
+}
+
+fn is_empty_dir(dir: &Path) -> anyhow::Result<bool> {
+    Ok(std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .next()
+        .is_none())
+}
+
+/// Refuses a non-empty OUT without `--force` (an earlier scenario's frames
+/// and references would stay and mix with the new ones); with `--force`
+/// removes what `sim` writes there and says what it removed and what it kept.
+/// `suite` names the scenario directories of `--suite`.
+fn prepare_out(out: &Path, force: bool, suite: Option<&[String]>) -> anyhow::Result<()> {
+    let Ok(meta) = std::fs::metadata(out) else {
+        return Ok(());
+    };
+    if !meta.is_dir() {
+        bail!("{}: exists and is not a directory", out.display());
+    }
+    if is_empty_dir(out)? {
+        return Ok(());
+    }
+    if !force {
+        bail!(
+            "{}: the output directory is not empty (an earlier scenario's frames and \
+             references would mix with the new ones); give --force to clear what sim \
+             wrote there, or choose an empty or new directory",
+            out.display()
+        );
+    }
+    let mut gone = Vec::new();
+    match suite {
+        None => gone = clear_scenario(out)?,
+        Some(names) => {
+            if remove(&out.join("refs"))? {
+                gone.push("refs".to_string());
+            }
+            for n in names {
+                let dir = out.join(n);
+                if !dir.is_dir() {
+                    continue;
+                }
+                let inner = clear_scenario(&dir)?;
+                if is_empty_dir(&dir)? {
+                    remove(&dir)?;
+                    gone.push(n.clone());
+                } else {
+                    gone.extend(inner.into_iter().map(|i| format!("{n}/{i}")));
+                }
+            }
+        }
+    }
+    let mut kept: Vec<String> = std::fs::read_dir(out)
+        .with_context(|| format!("reading {}", out.display()))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    kept.sort();
+    let mut msg = format!(
+        "--force: cleared {} in {}",
+        if gone.is_empty() {
+            "nothing sim writes".to_string()
+        } else {
+            gone.join(", ")
+        },
+        out.display()
+    );
+    if !kept.is_empty() {
+        msg.push_str(&format!(
+            "; kept what sim does not write: {}",
+            kept.join(", ")
+        ));
+    }
+    eprintln!("{msg}");
+    Ok(())
 }
 
 fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
@@ -135,6 +254,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             v
         );
     }
+    let names: Option<Vec<String>> = args
+        .suite
+        .then(|| suite_plan(&cfg).into_iter().map(|e| e.name).collect());
+    prepare_out(&args.out, args.force, names.as_deref())?;
     let t0 = std::time::Instant::now();
     if args.suite {
         let plan = suite_plan(&cfg);

@@ -1,0 +1,71 @@
+//! The CLI's shared conventions, through the binary: `sim` refuses a
+//! non-empty OUT unless `--force`.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gp-consistency-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn glidepath() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_glidepath"))
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A small, quick `sim` into `out` with extra arguments.
+fn sim(out: &Path, extra: &[&str]) -> Output {
+    glidepath()
+        .arg("sim")
+        .arg(out)
+        .args(["--frames", "3", "--fps", "0.1", "--size", "160x120", "-q"])
+        .args(["--textures", "procedural"])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn sim_refuses_a_non_empty_out_unless_force_which_clears_what_sim_wrote() {
+    let d = out_dir("sim-force");
+    let out = d.join("scenario");
+    // Empty or new: fine.
+    let o = sim(&out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("frames/000002.jpg").is_file());
+    // A stale frame from a longer earlier run, and a file of the user's.
+    std::fs::write(out.join("frames/000099.jpg"), b"old").unwrap();
+    std::fs::write(out.join("notes.txt"), b"mine").unwrap();
+    // Non-empty: refused, naming the directory and --force; nothing touched.
+    let o = sim(&out, &[]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("not empty"), "{err}");
+    assert!(err.contains("--force"), "{err}");
+    assert!(err.contains(&*out.to_string_lossy()), "{err}");
+    assert!(out.join("frames/000099.jpg").is_file());
+    // --force: clears frames/ and the scenario files, says so, keeps the user's file.
+    let o = sim(&out, &["--force"]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("--force: cleared"), "{err}");
+    assert!(err.contains("frames"), "{err}");
+    assert!(err.contains("kept") && err.contains("notes.txt"), "{err}");
+    assert!(!out.join("frames/000099.jpg").exists());
+    assert!(out.join("frames/000002.jpg").is_file());
+    assert!(out.join("notes.txt").is_file());
+    // OUT that is a file is refused.
+    let f = d.join("a-file");
+    std::fs::write(&f, b"x").unwrap();
+    let o = sim(&f, &["--force"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("not a directory"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&d);
+}
