@@ -33,6 +33,9 @@ pub struct Args {
     /// Decision rule.
     #[arg(long, value_enum, default_value = "default")]
     pub decision: run::DecisionArg,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
     /// The operator view, watching both approaches.
     #[command(flatten)]
     pub web: crate::web::WebArgs,
@@ -72,9 +75,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.height,
         args.out.display()
     );
+    let pb = crate::progress::bar(2 * args.frames as u64, args.quiet);
+    pb.set_message("building world");
     let scene = base.build_scene()?;
     let refs = args.out.join("refs");
+    pb.set_message("references");
     render_references(&scene, &refs, &base)?;
+    // The world and the references are not frames: the ETA counts from here.
+    pb.reset_eta();
     let plan = [
         ("clear_nominal", Profile::Nominal, Weather::Clear),
         ("clear_off_track", Profile::OffTrack, Weather::Clear),
@@ -88,11 +96,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             seed: args.seed.wrapping_mul(1000).wrapping_add(k as u64 + 1),
             ..base.clone()
         };
-        render_scenario_in(&scene, &dir, &cfg, None)
+        pb.set_message(name.to_string());
+        // One call per frame done (they finish on several threads).
+        let cb = |_d: usize, _n: usize| pb.inc(1);
+        render_scenario_in(&scene, &dir, &cfg, Some(&cb))
             .with_context(|| format!("simulating {}", dir.display()))?;
         copy_dir(&refs, &dir.join("refs"))?;
         dirs.push(dir);
     }
+    pb.finish_and_clear();
     println!("simulated in {:.1} s", t0.elapsed().as_secs_f64());
 
     let web = crate::web::start(&args.web)?;
@@ -116,7 +128,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             annotate,
             log: None,
             fps: base.fps,
-            quiet: false,
+            quiet: args.quiet,
             web: Default::default(),
         };
         println!("\n== {} ==", plan[k].0);

@@ -140,9 +140,23 @@ pub struct Args {
     /// No frame for this long → STANDBY with a message, seconds.
     #[arg(long, default_value_t = 2.0)]
     pub frame_timeout: f64,
+    /// Only warnings and errors on stderr: no per-decision log and no
+    /// end-of-run summary (the JSON lines on stdout are unchanged).
+    #[arg(long, short)]
+    pub quiet: bool,
     /// The operator view.
     #[command(flatten)]
     pub web: crate::web::WebArgs,
+}
+
+/// Whether a log line is a warning or an error (kept with `--quiet`).
+fn is_warning(s: &str) -> bool {
+    let l = s.to_ascii_lowercase();
+    [
+        "warning", "error", "fail", "cannot", "lost", "silent", "stale",
+    ]
+    .iter()
+    .any(|w| l.contains(w))
 }
 
 /// Runs the subcommand.
@@ -284,8 +298,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         evidence_counter,
     };
     let start = std::time::Instant::now();
+    let quiet = args.quiet;
     let log: Arc<dyn Fn(&str) + Send + Sync> = Arc::new(move |s: &str| {
-        eprintln!("[{:8.3}] {s}", start.elapsed().as_secs_f64());
+        if !quiet || is_warning(s) {
+            eprintln!("[{:8.3}] {s}", start.elapsed().as_secs_f64());
+        }
     });
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
@@ -295,6 +312,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             w.publish_with(rec, im, Some(j));
         }
     })?;
+    if !args.quiet {
+        print_summary(&summary);
+    }
+    if let Some(p) = &args.paths.summary_json {
+        std::fs::write(p, serde_json::to_string_pretty(&summary)?)
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    crate::web::finish(&args.web, web);
+    Ok(())
+}
+
+/// The end-of-run summary on stderr.
+fn print_summary(summary: &glidepath_link::live::LiveSummary) {
     eprintln!(
         "live: {} frames processed, {} dropped (keep-latest), {} decode failures; decisions STANDBY {} LAND {} ABORT {}; final {}",
         summary.frames_processed,
@@ -339,10 +369,4 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.waiting_for_idr
         );
     }
-    if let Some(p) = &args.paths.summary_json {
-        std::fs::write(p, serde_json::to_string_pretty(&summary)?)
-            .with_context(|| format!("writing {}", p.display()))?;
-    }
-    crate::web::finish(&args.web, web);
-    Ok(())
 }

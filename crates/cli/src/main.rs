@@ -8,6 +8,7 @@ mod inputs;
 mod live;
 mod match_cmd;
 mod outputs;
+mod progress;
 mod refs;
 mod run;
 mod sim;

@@ -12,7 +12,6 @@ use glidepath_monitor::{
 use glidepath_video::annotate::{draw_overlay, Overlay};
 use glidepath_video::{AnnotateSink, VideoReader};
 use image::RgbImage;
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::inputs::{Inputs, ScenarioArgs};
 use crate::outputs::{check_annotate_dir, check_outputs, NotesLog};
@@ -73,7 +72,7 @@ pub struct Args {
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
     /// No progress bar.
-    #[arg(long)]
+    #[arg(long, short)]
     pub quiet: bool,
     /// The operator view.
     #[command(flatten)]
@@ -366,18 +365,8 @@ pub fn execute_with(
     };
     let mut writer = ResultWriter::create(&args.out).with_context(|| out_err("create"))?;
     let mut log = args.log.as_deref().map(NotesLog::create).transpose()?;
-    let pb = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        let pb = ProgressBar::new(total.unwrap_or(0));
-        pb.set_style(
-            ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} frames {msg}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        pb
-    };
+    let pb = crate::progress::bar(total.unwrap_or(0), args.quiet);
+    pb.set_message("STANDBY");
 
     let t_loop = Instant::now();
     let mut ms = Vec::new();

@@ -2,10 +2,12 @@
 
 use anyhow::{bail, Context};
 use glidepath_sim::{
-    render_scenario, render_suite, suite_plan, Profile, SimConfig, Textures, Weather,
+    render_references, render_scenario_in, render_suite, suite_plan, Profile, SimConfig, Textures,
+    Weather,
 };
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
+
+use crate::progress::bar;
 
 /// Arguments of `glidepath sim`.
 #[derive(clap::Args)]
@@ -191,19 +193,6 @@ fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
     ))
 }
 
-fn bar(total: u64, quiet: bool) -> ProgressBar {
-    if quiet {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new(total);
-    if let Ok(st) = ProgressStyle::with_template(
-        "{msg:>22} [{bar:40}] {pos}/{len} frames, {per_sec}, eta {eta}",
-    ) {
-        pb.set_style(st.progress_chars("=> "));
-    }
-    pb
-}
-
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let Some(profile) = Profile::parse(&args.profile) else {
@@ -254,28 +243,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             v
         );
     }
-    let names: Option<Vec<String>> = args
-        .suite
-        .then(|| suite_plan(&cfg).into_iter().map(|e| e.name).collect());
+    let plan = args.suite.then(|| suite_plan(&cfg));
+    let names: Option<Vec<String>> = plan
+        .as_ref()
+        .map(|p| p.iter().map(|e| e.name.clone()).collect());
     prepare_out(&args.out, args.force, names.as_deref())?;
     let t0 = std::time::Instant::now();
-    if args.suite {
-        let plan = suite_plan(&cfg);
+    if let Some(plan) = plan {
         let total: usize = plan.iter().map(|e| e.config.frames).sum();
         let pb = bar(total as u64, args.quiet);
         pb.set_message("building world");
-        let names: Vec<String> = plan.iter().map(|e| e.name.clone()).collect();
-        let offsets: Vec<usize> = plan
-            .iter()
-            .scan(0, |acc, e| {
-                let o = *acc;
-                *acc += e.config.frames;
-                Some(o)
-            })
-            .collect();
-        let cb = |i: usize, _n: usize, d: usize, _t: usize| {
+        let names = names.unwrap_or_default();
+        let started = std::sync::Once::new();
+        let cb = |i: usize, _n: usize, _d: usize, _t: usize| {
+            // The world build before the first frame is not a frame's time.
+            started.call_once(|| pb.reset_eta());
             pb.set_message(names.get(i).cloned().unwrap_or_default());
-            pb.set_position((offsets.get(i).copied().unwrap_or(0) + d) as u64);
+            // One call per frame done. Not `set_position(d)`: frames finish on
+            // several threads, and a smaller count arriving after a larger one
+            // is a backwards seek that restarts the bar's rate estimate.
+            pb.inc(1);
         };
         let dirs = render_suite(&args.out, &cfg, Some(&cb))?;
         pb.finish_and_clear();
@@ -290,9 +277,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     } else {
         let pb = bar(cfg.frames as u64, args.quiet);
+        pb.set_message("building world");
+        cfg.validate()?;
+        let scene = cfg.build_scene()?;
+        // The world build is not a frame's time: counted as the first
+        // frame's, it inflated the time left (a 27 s job showed "25m").
+        pb.reset_eta();
         pb.set_message(format!("{} {}", weather.name(), profile.name()));
-        let cb = |d: usize, _n: usize| pb.set_position(d as u64);
-        render_scenario(&args.out, &cfg, Some(&cb))?;
+        // One call per frame done (frames finish on several threads, so `d`
+        // may arrive out of order: as a position that is a backwards seek,
+        // which restarts the rate estimate).
+        let cb = |_d: usize, _n: usize| pb.inc(1);
+        render_scenario_in(&scene, &args.out, &cfg, Some(&cb))?;
+        if cfg.refs {
+            pb.set_message("references");
+            render_references(&scene, &args.out.join("refs"), &cfg)?;
+        }
         pb.finish_and_clear();
         let secs = t0.elapsed().as_secs_f64();
         println!(

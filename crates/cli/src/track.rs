@@ -24,6 +24,9 @@ pub struct Args {
     /// Also write each frame with its box drawn (red tracked, yellow lost) into this directory.
     #[arg(long)]
     pub draw: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 fn parse_init(s: &str) -> anyhow::Result<Rect> {
@@ -106,7 +109,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     writeln!(out, "frame,file,x,y,w,h,confidence,lost")?;
     let mut lost_frames = 0usize;
     let t0 = std::time::Instant::now();
+    let pb = crate::progress::bar(frames.len() as u64, args.quiet);
+    pb.set_message(tracker.name().to_string());
     for (i, path) in frames.iter().enumerate() {
+        pb.set_position(i as u64);
         let mut img = image::open(path)
             .with_context(|| format!("frame {i}: cannot decode {}", path.display()))?
             .into_rgb8();
@@ -146,6 +152,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .with_context(|| format!("cannot write {}", p.display()))?;
         }
     }
+    pb.finish_and_clear();
     out.flush()?;
     let secs = t0.elapsed().as_secs_f64();
     eprintln!(
@@ -194,6 +201,7 @@ mod tests {
             tracker: "csrt".into(),
             out: dir.join("boxes.csv"),
             draw: None,
+            quiet: true,
         }
     }
 

@@ -1,5 +1,5 @@
 //! The CLI's shared conventions, through the binary: `sim` refuses a
-//! non-empty OUT unless `--force`.
+//! non-empty OUT unless `--force`, and `-q/--quiet` on every long command.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
@@ -18,6 +18,10 @@ fn glidepath() -> Command {
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
 /// A small, quick `sim` into `out` with extra arguments.
@@ -68,4 +72,13 @@ fn sim_refuses_a_non_empty_out_unless_force_which_clears_what_sim_wrote() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("not a directory"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn every_long_command_takes_q_and_quiet() {
+    for cmd in ["sim", "run", "demo", "live", "track"] {
+        let o = glidepath().args([cmd, "--help"]).output().unwrap();
+        let help = stdout(&o);
+        assert!(help.contains("-q, --quiet"), "{cmd}: {help}");
+    }
 }
