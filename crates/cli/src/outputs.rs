@@ -54,6 +54,50 @@ pub fn check_outputs(
     Ok(())
 }
 
+/// What `--annotate` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AnnotateTarget {
+    /// An H.264 MP4 file (the path ends in `.mp4`, any case).
+    Mp4,
+    /// A directory of PNG frames (an existing directory, or a path without an
+    /// extension).
+    Dir,
+}
+
+/// Classifies the `--annotate` path: a `.mp4` file or a directory; anything
+/// else (`a.avi`, `b.mkv`, a URL) is an error naming the flag and the path
+/// rather than a PNG directory named like a video.
+pub fn annotate_target(p: &Path) -> anyhow::Result<AnnotateTarget> {
+    let text = p.to_string_lossy();
+    if let Some((scheme, _)) = text.split_once("://") {
+        if scheme.eq_ignore_ascii_case("rtp") {
+            bail!(
+                "--annotate {text}: sending the annotated video over RTP is not supported yet; \
+                 give a .mp4 file or a directory for PNG frames"
+            );
+        }
+        bail!(
+            "--annotate {text}: {scheme}:// is not an output glidepath writes; give a .mp4 \
+             file or a directory for PNG frames (rtp:// is planned)"
+        );
+    }
+    match p.extension().and_then(|e| e.to_str()) {
+        Some(e) if e.eq_ignore_ascii_case("mp4") => Ok(AnnotateTarget::Mp4),
+        _ if p.is_dir() => Ok(AnnotateTarget::Dir),
+        None if p.exists() => bail!(
+            "--annotate {}: exists and is not a directory; give a .mp4 file or a directory \
+             for PNG frames",
+            p.display()
+        ),
+        None => Ok(AnnotateTarget::Dir),
+        Some(e) => bail!(
+            "--annotate {}: .{e} is not a format glidepath writes; give a .mp4 file (H.264) \
+             or a directory for PNG frames (an existing one, or a name without an extension)",
+            p.display()
+        ),
+    }
+}
+
 /// An error when the PNG directory of `--annotate` would overwrite an input:
 /// the sink writes `NNNNNN.png` there.
 pub fn check_annotate_dir(dir: &Path, inputs: &[(PathBuf, String)]) -> anyhow::Result<()> {
@@ -173,6 +217,41 @@ mod tests {
         let inputs = vec![(frame, "frame 0".to_string())];
         assert!(check_annotate_dir(&d, &inputs).is_err());
         assert!(check_annotate_dir(&d.join("review"), &inputs).is_ok());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn annotate_takes_an_mp4_or_a_directory_and_refuses_the_rest() {
+        let d = temp_dir("annotate");
+        let t = |p: &Path| annotate_target(p).map_err(|e| e.to_string());
+        assert_eq!(t(&d.join("a.mp4")), Ok(AnnotateTarget::Mp4));
+        assert_eq!(t(&d.join("A.MP4")), Ok(AnnotateTarget::Mp4));
+        assert_eq!(t(&d.join("review")), Ok(AnnotateTarget::Dir));
+        assert_eq!(t(&d), Ok(AnnotateTarget::Dir));
+        // An existing directory with a dot in its name is a directory.
+        let dotted = d.join("run.1");
+        std::fs::create_dir_all(&dotted).ok();
+        assert_eq!(t(&dotted), Ok(AnnotateTarget::Dir));
+        for bad in ["a.avi", "b.mkv", "c.webm", "d.png"] {
+            let p = d.join(bad);
+            let err = t(&p).err().unwrap_or_default();
+            assert!(err.contains("--annotate"), "{err}");
+            assert!(err.contains(&*p.to_string_lossy()), "{err}");
+            assert!(err.contains(".mp4"), "{err}");
+        }
+        // An existing file without an extension is not a directory.
+        let file = d.join("plain");
+        std::fs::write(&file, "x").ok();
+        assert!(t(&file).is_err());
+        let err = t(Path::new("rtp://127.0.0.1:5600"))
+            .err()
+            .unwrap_or_default();
+        assert!(err.contains("not supported yet"), "{err}");
+        assert!(err.contains("rtp://127.0.0.1:5600"), "{err}");
+        let err = t(Path::new("udp://127.0.0.1:5600"))
+            .err()
+            .unwrap_or_default();
+        assert!(err.contains("--annotate udp://127.0.0.1:5600"), "{err}");
         let _ = std::fs::remove_dir_all(&d);
     }
 }

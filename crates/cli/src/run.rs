@@ -14,7 +14,9 @@ use glidepath_video::{AnnotateSink, VideoReader};
 use image::RgbImage;
 
 use crate::inputs::{Inputs, ScenarioArgs};
-use crate::outputs::{check_annotate_dir, check_outputs, NotesLog};
+use crate::outputs::{
+    annotate_target, check_annotate_dir, check_outputs, AnnotateTarget, NotesLog,
+};
 
 /// The decision rule on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -61,7 +63,9 @@ pub struct Args {
     /// telemetry.csv (instead of the scenario's; aligned to frames by time for --video).
     #[arg(long)]
     pub telemetry: Option<PathBuf>,
-    /// Write annotated frames: a path ending in .mp4 gives a video, anything else a PNG directory.
+    /// Write annotated frames: a path ending in .mp4 gives an H.264 video, a
+    /// directory (an existing one, or a name without an extension) PNG frames;
+    /// anything else is refused (rtp:// is not supported yet).
     #[arg(long)]
     pub annotate: Option<PathBuf>,
     /// Write the monitor's per-frame notes (why a detection was rejected, which
@@ -483,18 +487,12 @@ fn check_run_outputs(args: &Args, inputs: &Inputs) -> anyhow::Result<()> {
             .as_deref()
             .map(|p| ("--summary-json", p)),
     );
+    let target = args.annotate.as_deref().map(annotate_target).transpose()?;
     check_outputs(&outputs, &files)?;
-    match args.annotate.as_deref() {
-        Some(d) if !is_mp4(d) => check_annotate_dir(d, &files),
+    match (args.annotate.as_deref(), target) {
+        (Some(d), Some(AnnotateTarget::Dir)) => check_annotate_dir(d, &files),
         _ => Ok(()),
     }
-}
-
-/// Whether `--annotate` names a video (as `AnnotateSink` decides).
-fn is_mp4(p: &Path) -> bool {
-    p.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("mp4"))
 }
 
 /// The `--log` row of a record.

@@ -1,9 +1,12 @@
 //! The CLI's shared conventions, through the binary: `sim` refuses a
-//! non-empty OUT unless `--force`, and `-q/--quiet` on every long command.
+//! non-empty OUT unless `--force`, `-q/--quiet` on every long command, and
+//! `--annotate` refuses what it cannot write.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+use glidepath_testkit::workspace_root;
 
 fn out_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("gp-consistency-{name}-{}", std::process::id()));
@@ -22,6 +25,10 @@ fn stderr(o: &Output) -> String {
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn tiny() -> PathBuf {
+    workspace_root().join("examples/tiny_clear")
 }
 
 /// A small, quick `sim` into `out` with extra arguments.
@@ -81,4 +88,42 @@ fn every_long_command_takes_q_and_quiet() {
         let help = stdout(&o);
         assert!(help.contains("-q, --quiet"), "{cmd}: {help}");
     }
+}
+
+#[test]
+fn annotate_refuses_what_it_cannot_write_naming_the_flag_and_the_path() {
+    let d = out_dir("annotate");
+    for bad in ["a.avi", "b.mkv"] {
+        let p = d.join(bad);
+        let o = glidepath()
+            .arg("run")
+            .arg(tiny())
+            .arg("--out")
+            .arg(d.join("results.csv"))
+            .arg("--annotate")
+            .arg(&p)
+            .arg("-q")
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        let err = stderr(&o);
+        assert!(err.contains("--annotate"), "{err}");
+        assert!(err.contains(&*p.to_string_lossy()), "{err}");
+        assert!(err.contains(".mp4"), "{err}");
+        assert!(!p.exists(), "no directory named {bad} was created");
+        assert!(!d.join("results.csv").exists(), "refused before the run");
+    }
+    let o = glidepath()
+        .arg("run")
+        .arg(tiny())
+        .arg("--out")
+        .arg(d.join("results.csv"))
+        .args(["--annotate", "rtp://127.0.0.1:5600", "-q"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("--annotate rtp://127.0.0.1:5600"), "{err}");
+    assert!(err.contains("not supported yet"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
 }
