@@ -1,7 +1,6 @@
 //! `--web [ADDR]`: the operator view (crates/web) for `run`, `live` and `demo`.
 
-use anyhow::Context;
-use glidepath_web::{WebConfig, WebSink, DEFAULT_ADDR};
+use glidepath_web::{WebConfig, WebError, WebSink, DEFAULT_ADDR};
 
 /// The operator-view flags, shared by the subcommands.
 #[derive(clap::Args, Debug, Clone, Default)]
@@ -29,11 +28,34 @@ pub fn start(args: &WebArgs) -> anyhow::Result<Option<WebSink>> {
         max_fps: args.web_fps,
         ..WebConfig::at(addr)
     };
-    let sink = WebSink::start(cfg).with_context(|| {
-        format!("--web {addr}: give an address like {DEFAULT_ADDR} (write --web=ADDR, or put --web after positional arguments)")
-    })?;
+    let sink = WebSink::start(cfg).map_err(|e| start_error(addr, e))?;
     eprintln!("operator view: {}", sink.url());
     Ok(Some(sink))
+}
+
+/// The error of `--web ADDR` that did not start, saying why: a port in use
+/// or not permitted is not a badly written address.
+fn start_error(addr: &str, e: WebError) -> anyhow::Error {
+    use std::io::ErrorKind;
+    let hint = match &e {
+        WebError::Bind { error, .. } => match error.kind() {
+            ErrorKind::AddrInUse => "the port is in use (another glidepath or server is listening \
+                 there); stop it or choose another port, e.g. --web=127.0.0.1:8788"
+                .to_string(),
+            ErrorKind::PermissionDenied => "not permitted to listen there (ports below 1024 \
+                 need privileges); choose a port above 1024"
+                .to_string(),
+            ErrorKind::AddrNotAvailable => "that address is not one of this machine's; \
+                 use 127.0.0.1 or 0.0.0.0 (every interface)"
+                .to_string(),
+            _ => format!(
+                "give an address like {DEFAULT_ADDR} (write --web=ADDR, or put --web after \
+                 positional arguments)"
+            ),
+        },
+        WebError::Runtime(_) => "the operator view could not start".to_string(),
+    };
+    anyhow::Error::new(e).context(format!("--web {addr}: {hint}"))
 }
 
 /// After the run: with --web-hold, keep serving until the process is stopped.

@@ -1,6 +1,7 @@
 //! The CLI's shared conventions, through the binary: `sim` refuses a
-//! non-empty OUT unless `--force`, `-q/--quiet` on every long command, and
-//! `--annotate` refuses what it cannot write.
+//! non-empty OUT unless `--force`, `-q/--quiet` on every long command,
+//! `--annotate` refuses what it cannot write, and clear errors for a port in
+//! use and for a Matroska file.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
@@ -125,5 +126,60 @@ fn annotate_refuses_what_it_cannot_write_naming_the_flag_and_the_path() {
     let err = stderr(&o);
     assert!(err.contains("--annotate rtp://127.0.0.1:5600"), "{err}");
     assert!(err.contains("not supported yet"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_web_port_in_use_says_the_port_is_in_use() {
+    let d = out_dir("web-port");
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    let o = glidepath()
+        .arg("run")
+        .arg(tiny())
+        .arg("--out")
+        .arg(d.join("results.csv"))
+        .arg(format!("--web=127.0.0.1:{port}"))
+        .arg("-q")
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    let first = err.lines().next().unwrap_or("");
+    assert!(first.contains(&format!("--web 127.0.0.1:{port}")), "{err}");
+    assert!(first.contains("port is in use"), "{err}");
+    assert!(!first.contains("give an address like"), "{err}");
+    drop(taken);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_matroska_video_says_it_is_not_an_mp4() {
+    let d = out_dir("mkv");
+    let mkv = d.join("flight.mkv");
+    let mut bytes = vec![0x1A, 0x45, 0xDF, 0xA3, 0x9F, 0x42, 0x86, 0x81, 0x01];
+    bytes.extend(std::iter::repeat_n(0u8, 400));
+    std::fs::write(&mkv, bytes).unwrap();
+    let o = glidepath()
+        .arg("run")
+        .arg("--video")
+        .arg(&mkv)
+        .arg("--camera")
+        .arg(tiny().join("camera.json"))
+        .arg("--refs")
+        .arg(tiny().join("refs"))
+        .arg("--out")
+        .arg(d.join("results.csv"))
+        .args(["-q", "--threads", "1"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("flight.mkv"), "{err}");
+    assert!(
+        err.contains("not an MP4: this looks like Matroska"),
+        "{err}"
+    );
+    assert!(!err.contains("truncated"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -382,8 +382,25 @@ const FIRST_BOXES: [&[u8; 4]; 11] = [
     b"junk",
 ];
 
+/// The container another format's first bytes name, if they name one: a
+/// Matroska (MKV) or WebM file begins with the EBML magic `1A 45 DF A3`.
+fn other_container(hdr: &[u8]) -> Option<&'static str> {
+    if hdr.starts_with(&[0x1A, 0x45, 0xDF, 0xA3]) {
+        Some("Matroska (an MKV or WebM file, EBML header)")
+    } else if hdr.starts_with(b"RIFF") {
+        Some("RIFF (an AVI file)")
+    } else if hdr.starts_with(b"OggS") {
+        Some("Ogg")
+    } else if hdr.starts_with(b"FLV") {
+        Some("Flash video (FLV)")
+    } else {
+        None
+    }
+}
+
 /// An error unless the file begins with a box an MP4 begins with: a text
-/// file named `.mp4` is "not an MP4", not a truncated one.
+/// file named `.mp4` is "not an MP4", not a truncated one, and a file of
+/// another container says which one it looks like.
 fn check_mp4_start(path: &Path, r: &mut BufReader<File>, file_len: u64) -> Result<(), VideoError> {
     let mut hdr = [0u8; 8];
     if file_len >= 8 {
@@ -393,6 +410,16 @@ fn check_mp4_start(path: &Path, r: &mut BufReader<File>, file_len: u64) -> Resul
         if FIRST_BOXES.iter().any(|b| hdr[4..] == b[..]) {
             return Ok(());
         }
+    }
+    let got = &hdr[..(file_len.min(8) as usize)];
+    if let Some(kind) = other_container(got) {
+        return Err(container_err(
+            path,
+            format!(
+                "not an MP4: this looks like {kind}; glidepath reads H.264 in MP4 (remux it, \
+                 e.g. `ffmpeg -i IN -c copy OUT.mp4`)"
+            ),
+        ));
     }
     let start: String = hdr[..(file_len.min(8) as usize)]
         .iter()

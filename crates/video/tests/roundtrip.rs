@@ -218,3 +218,33 @@ fn a_file_that_is_not_an_mp4_says_so() {
         .unwrap_or_default();
     assert!(msg.contains("not an MP4"), "{msg}");
 }
+
+#[test]
+fn a_matroska_file_says_it_looks_like_matroska() {
+    let dir = temp_dir("mkv");
+    // The EBML magic, then an EBML header's first elements, then padding.
+    let mut mkv = vec![0x1A, 0x45, 0xDF, 0xA3, 0x9F, 0x42, 0x86, 0x81, 0x01];
+    mkv.extend(std::iter::repeat_n(0u8, 400));
+    for name in ["flight.mkv", "flight.mp4", "flight.webm"] {
+        let path = dir.join(name);
+        std::fs::write(&path, &mkv).unwrap();
+        let msg = VideoReader::open(&path)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(msg.contains(name), "{msg}");
+        assert!(
+            msg.contains("not an MP4: this looks like Matroska"),
+            "{msg}"
+        );
+        assert!(!msg.contains("truncated"), "{msg}");
+    }
+    // An AVI is named too.
+    let path = dir.join("flight.avi");
+    std::fs::write(&path, b"RIFF\x10\x00\x00\x00AVI LIST".repeat(20)).unwrap();
+    let msg = VideoReader::open(&path)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(msg.contains("not an MP4: this looks like RIFF"), "{msg}");
+}
