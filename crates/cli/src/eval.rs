@@ -63,7 +63,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// Writes to stdout; a closed pipe (`| head`) ends quietly instead of panicking.
-fn emit(text: &str) -> anyhow::Result<()> {
+pub fn emit(text: &str) -> anyhow::Result<()> {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {

@@ -1,6 +1,6 @@
 //! The `glidepath` binary: one file per subcommand, all logic in the library crates.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 mod demo;
 mod eval;
@@ -17,7 +17,11 @@ mod web;
 
 /// Vision-based runway detection and land/abort monitor for fixed-wing UAVs.
 #[derive(Parser)]
-#[command(name = "glidepath", version, about)]
+#[command(
+    name = "glidepath",
+    version,
+    about = "Vision-based runway detection and land/abort monitor for fixed-wing UAVs"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -25,12 +29,20 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Print a shell completion script to stdout (e.g. `glidepath completions bash > ~/.local/share/bash-completion/completions/glidepath`).
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
     /// Generate a small simulated approach, run the monitor on it and print the evaluation.
     Demo(demo::Args),
     /// Evaluate results against truth, per distance bin (the seed paper's Table I).
     Eval(eval::Args),
     /// Run the monitor on live telemetry and frames (MAVLink, X-Plane, video, network).
     Live(live::Args),
+    /// Print the manual page (roff) to stdout (e.g. `glidepath man > glidepath.1; man ./glidepath.1`).
+    Man,
     /// Match two images with SIFT and estimate their homography.
     Match(match_cmd::Args),
     /// Build a reference library from a prior flight.
@@ -46,6 +58,16 @@ enum Command {
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Completions { shell } => {
+            let mut buf = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "glidepath", &mut buf);
+            eval::emit(&String::from_utf8_lossy(&buf))
+        }
+        Command::Man => {
+            let mut buf = Vec::new();
+            clap_mangen::Man::new(Cli::command()).render(&mut buf)?;
+            eval::emit(&String::from_utf8_lossy(&buf))
+        }
         Command::Demo(a) => demo::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Live(a) => live::run(a),

@@ -1,7 +1,7 @@
 //! The CLI's shared conventions, through the binary: `sim` refuses a
 //! non-empty OUT unless `--force`, `-q/--quiet` on every long command,
-//! `--annotate` refuses what it cannot write, and clear errors for a port in
-//! use and for a Matroska file.
+//! `--annotate` refuses what it cannot write, clear errors for a port in use
+//! and for a Matroska file, and `completions` and `man`.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
@@ -182,4 +182,29 @@ fn a_matroska_video_says_it_is_not_an_mp4() {
     );
     assert!(!err.contains("truncated"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn completions_and_man_print_something_sensible() {
+    let o = glidepath().args(["completions", "bash"]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bash = stdout(&o);
+    assert!(bash.contains("glidepath"), "{bash}");
+    assert!(bash.contains("complete"), "{bash}");
+    for sub in ["run", "sim", "demo", "live"] {
+        assert!(bash.contains(sub), "bash completion lacks {sub}");
+    }
+    for shell in ["zsh", "fish"] {
+        let o = glidepath().args(["completions", shell]).output().unwrap();
+        assert!(o.status.success(), "{shell}: {}", stderr(&o));
+        assert!(stdout(&o).contains("glidepath"), "{shell}");
+    }
+    let o = glidepath().args(["completions", "tcsh"]).output().unwrap();
+    assert!(!o.status.success(), "an unknown shell is an error");
+    let o = glidepath().arg("man").output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let man = stdout(&o);
+    assert!(man.contains(".TH"), "{man}");
+    assert!(man.contains("glidepath"), "{man}");
+    assert!(man.contains("run"), "{man}");
 }
