@@ -23,8 +23,25 @@ mod web;
     about = "Vision-based runway detection and land/abort monitor for fixed-wing UAVs"
 )]
 struct Cli {
+    /// More log output on stderr: -v info, -vv debug (every frame's note), -vvv trace.
+    /// RUST_LOG (e.g. RUST_LOG=glidepath=debug,retina=info) overrides it.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
     #[command(subcommand)]
     command: Command,
+}
+
+/// Logging to stderr at the level `-v` asks for, unless RUST_LOG says otherwise.
+fn init_logging(verbose: u8) {
+    let level = match verbose {
+        0 => "warn",
+        1 => "info",
+        2 => "debug",
+        _ => "trace",
+    };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level))
+        .format_timestamp(None)
+        .init();
 }
 
 #[derive(Subcommand)]
@@ -57,6 +74,7 @@ enum Command {
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
+    init_logging(cli.verbose);
     match cli.command {
         Command::Completions { shell } => {
             let mut buf = Vec::new();

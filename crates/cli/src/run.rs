@@ -273,6 +273,12 @@ pub fn execute_with(
         &limits,
     )?;
     let library_ms = t_lib.elapsed().as_secs_f64() * 1e3;
+    log::info!(
+        "references: {} from {} in {:.0} ms",
+        inputs.references.references.len(),
+        refs_dir.display(),
+        library_ms
+    );
     for p in &library.problems {
         eprintln!("warning: {p}");
     }
@@ -407,6 +413,17 @@ pub fn execute_with(
             image: image.as_ref(),
             telemetry: sample,
         });
+        log::debug!(
+            "frame {}: {} {:?} counter {}{}",
+            rec.frame,
+            decision_name(rec.decision),
+            rec.source,
+            rec.counter,
+            rec.note
+                .as_deref()
+                .map(|n| format!(": {n}"))
+                .unwrap_or_default()
+        );
         writer
             .write(&rec.to_result_row())
             .with_context(|| out_err("write"))?;

@@ -280,6 +280,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         pb.set_message("building world");
         cfg.validate()?;
         let scene = cfg.build_scene()?;
+        log::info!("world built in {:.1} s", t0.elapsed().as_secs_f64());
         // The world build is not a frame's time: counted as the first
         // frame's, it inflated the time left (a 27 s job showed "25m").
         pb.reset_eta();

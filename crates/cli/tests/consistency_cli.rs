@@ -1,7 +1,7 @@
 //! The CLI's shared conventions, through the binary: `sim` refuses a
 //! non-empty OUT unless `--force`, `-q/--quiet` on every long command,
 //! `--annotate` refuses what it cannot write, clear errors for a port in use
-//! and for a Matroska file, and `completions` and `man`.
+//! and for a Matroska file, `completions` and `man`, and `-v`/`RUST_LOG`.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
@@ -207,4 +207,39 @@ fn completions_and_man_print_something_sensible() {
     assert!(man.contains(".TH"), "{man}");
     assert!(man.contains("glidepath"), "{man}");
     assert!(man.contains("run"), "{man}");
+}
+
+#[test]
+fn v_and_rust_log_turn_on_the_log() {
+    let d = out_dir("verbose");
+    let run = |pre: &[&str], rust_log: Option<&str>| {
+        let mut c = glidepath();
+        c.args(pre)
+            .arg("run")
+            .arg(tiny())
+            .arg("--out")
+            .arg(d.join("results.csv"))
+            .args(["-q", "--threads", "1"])
+            .env_remove("RUST_LOG");
+        if let Some(v) = rust_log {
+            c.env("RUST_LOG", v);
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        stderr(&o)
+    };
+    let plain = run(&[], None);
+    assert!(!plain.contains("frame 0:"), "{plain}");
+    let vv = run(&["-vv"], None);
+    assert!(vv.contains("references:"), "{vv}");
+    assert!(vv.contains("frame 0:"), "{vv}");
+    let env = run(&[], Some("glidepath=debug"));
+    assert!(env.contains("frame 0:"), "{env}");
+    // -v is global: after the subcommand too.
+    let o = glidepath()
+        .args(["completions", "bash", "-v"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&d);
 }
