@@ -82,7 +82,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     pb.set_message("references");
     render_references(&scene, &refs, &base)?;
     // The world and the references are not frames: the ETA counts from here.
-    pb.reset_eta();
+    crate::progress::frames_started(&pb);
     let plan = [
         ("clear_nominal", Profile::Nominal, Weather::Clear),
         ("clear_off_track", Profile::OffTrack, Weather::Clear),

@@ -377,6 +377,7 @@ pub fn execute_with(
     let mut log = args.log.as_deref().map(NotesLog::create).transpose()?;
     let pb = crate::progress::bar(total.unwrap_or(0), args.quiet);
     pb.set_message("STANDBY");
+    crate::progress::frames_started(&pb);
 
     let t_loop = Instant::now();
     let mut ms = Vec::new();

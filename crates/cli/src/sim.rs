@@ -257,7 +257,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let started = std::sync::Once::new();
         let cb = |i: usize, _n: usize, _d: usize, _t: usize| {
             // The world build before the first frame is not a frame's time.
-            started.call_once(|| pb.reset_eta());
+            started.call_once(|| crate::progress::frames_started(&pb));
             pb.set_message(names.get(i).cloned().unwrap_or_default());
             // One call per frame done. Not `set_position(d)`: frames finish on
             // several threads, and a smaller count arriving after a larger one
@@ -283,7 +283,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         log::info!("world built in {:.1} s", t0.elapsed().as_secs_f64());
         // The world build is not a frame's time: counted as the first
         // frame's, it inflated the time left (a 27 s job showed "25m").
-        pb.reset_eta();
+        crate::progress::frames_started(&pb);
         pb.set_message(format!("{} {}", weather.name(), profile.name()));
         // One call per frame done (frames finish on several threads, so `d`
         // may arrive out of order: as a position that is a backwards seek,

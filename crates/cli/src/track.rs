@@ -111,6 +111,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let t0 = std::time::Instant::now();
     let pb = crate::progress::bar(frames.len() as u64, args.quiet);
     pb.set_message(tracker.name().to_string());
+    crate::progress::frames_started(&pb);
     for (i, path) in frames.iter().enumerate() {
         pb.set_position(i as u64);
         let mut img = image::open(path)
