@@ -12,10 +12,11 @@ use glidepath_monitor::{
 use glidepath_video::annotate::{draw_overlay, Overlay};
 use glidepath_video::{AnnotateSink, VideoReader};
 use image::RgbImage;
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::inputs::{Inputs, ScenarioArgs};
-use crate::outputs::{check_annotate_dir, check_outputs, NotesLog};
+use crate::outputs::{
+    annotate_target, check_annotate_dir, check_outputs, AnnotateTarget, NotesLog,
+};
 
 /// The decision rule on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -62,7 +63,9 @@ pub struct Args {
     /// telemetry.csv (instead of the scenario's; aligned to frames by time for --video).
     #[arg(long)]
     pub telemetry: Option<PathBuf>,
-    /// Write annotated frames: a path ending in .mp4 gives a video, anything else a PNG directory.
+    /// Write annotated frames: a path ending in .mp4 gives an H.264 video, a
+    /// directory (an existing one, or a name without an extension) PNG frames;
+    /// anything else is refused (rtp:// is not supported yet).
     #[arg(long)]
     pub annotate: Option<PathBuf>,
     /// Write the monitor's per-frame notes (why a detection was rejected, which
@@ -73,7 +76,7 @@ pub struct Args {
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
     /// No progress bar.
-    #[arg(long)]
+    #[arg(long, short)]
     pub quiet: bool,
     /// The operator view.
     #[command(flatten)]
@@ -270,6 +273,12 @@ pub fn execute_with(
         &limits,
     )?;
     let library_ms = t_lib.elapsed().as_secs_f64() * 1e3;
+    log::info!(
+        "references: {} from {} in {:.0} ms",
+        inputs.references.references.len(),
+        refs_dir.display(),
+        library_ms
+    );
     for p in &library.problems {
         eprintln!("warning: {p}");
     }
@@ -366,18 +375,9 @@ pub fn execute_with(
     };
     let mut writer = ResultWriter::create(&args.out).with_context(|| out_err("create"))?;
     let mut log = args.log.as_deref().map(NotesLog::create).transpose()?;
-    let pb = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        let pb = ProgressBar::new(total.unwrap_or(0));
-        pb.set_style(
-            ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} frames {msg}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        pb
-    };
+    let pb = crate::progress::bar(total.unwrap_or(0), args.quiet);
+    pb.set_message("STANDBY");
+    crate::progress::frames_started(&pb);
 
     let t_loop = Instant::now();
     let mut ms = Vec::new();
@@ -414,6 +414,17 @@ pub fn execute_with(
             image: image.as_ref(),
             telemetry: sample,
         });
+        log::debug!(
+            "frame {}: {} {:?} counter {}{}",
+            rec.frame,
+            decision_name(rec.decision),
+            rec.source,
+            rec.counter,
+            rec.note
+                .as_deref()
+                .map(|n| format!(": {n}"))
+                .unwrap_or_default()
+        );
         writer
             .write(&rec.to_result_row())
             .with_context(|| out_err("write"))?;
@@ -494,18 +505,12 @@ fn check_run_outputs(args: &Args, inputs: &Inputs) -> anyhow::Result<()> {
             .as_deref()
             .map(|p| ("--summary-json", p)),
     );
+    let target = args.annotate.as_deref().map(annotate_target).transpose()?;
     check_outputs(&outputs, &files)?;
-    match args.annotate.as_deref() {
-        Some(d) if !is_mp4(d) => check_annotate_dir(d, &files),
+    match (args.annotate.as_deref(), target) {
+        (Some(d), Some(AnnotateTarget::Dir)) => check_annotate_dir(d, &files),
         _ => Ok(()),
     }
-}
-
-/// Whether `--annotate` names a video (as `AnnotateSink` decides).
-fn is_mp4(p: &Path) -> bool {
-    p.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("mp4"))
 }
 
 /// The `--log` row of a record.
