@@ -112,30 +112,7 @@ impl Surf {
             )));
         }
         let p = self.params.clone();
-        if p.intervals < 3 || p.intervals > 32 {
-            return Err(FeatureError::BadImage(format!(
-                "SURF intervals must be in 3..=32, got {}",
-                p.intervals
-            )));
-        }
-        if p.octaves == 0 || p.octaves > 12 {
-            return Err(FeatureError::BadImage(format!(
-                "SURF octaves must be in 1..=12, got {}",
-                p.octaves
-            )));
-        }
-        if p.init_step == 0 || p.init_step > 64 {
-            return Err(FeatureError::BadImage(format!(
-                "SURF init_step must be in 1..=64, got {}",
-                p.init_step
-            )));
-        }
-        if !p.hessian_threshold.is_finite() {
-            return Err(FeatureError::BadImage(format!(
-                "SURF hessian_threshold must be finite, got {}",
-                p.hessian_threshold
-            )));
-        }
+        check_params(&p)?;
         let whole = Roi {
             x0: 0,
             y0: 0,
@@ -189,18 +166,7 @@ impl Surf {
             })
             .collect();
         if let Some(n) = p.max_features {
-            if points.len() > n {
-                let mut idx: Vec<usize> = (0..points.len()).collect();
-                idx.sort_by(|&i, &j| {
-                    points[j]
-                        .response
-                        .total_cmp(&points[i].response)
-                        .then(i.cmp(&j))
-                });
-                idx.truncate(n);
-                idx.sort_unstable();
-                points = idx.into_iter().map(|i| points[i]).collect();
-            }
+            keep_strongest(&mut points, n);
         }
         let mut out = SurfFeatures::default();
         out.features.keypoints.reserve(points.len());
@@ -289,4 +255,50 @@ impl Surf {
         }
         points
     }
+}
+
+/// The options' ranges, checked before any work: an error names the option.
+fn check_params(p: &SurfParams) -> Result<(), FeatureError> {
+    if p.intervals < 3 || p.intervals > 32 {
+        return Err(FeatureError::BadImage(format!(
+            "SURF intervals must be in 3..=32, got {}",
+            p.intervals
+        )));
+    }
+    if p.octaves == 0 || p.octaves > 12 {
+        return Err(FeatureError::BadImage(format!(
+            "SURF octaves must be in 1..=12, got {}",
+            p.octaves
+        )));
+    }
+    if p.init_step == 0 || p.init_step > 64 {
+        return Err(FeatureError::BadImage(format!(
+            "SURF init_step must be in 1..=64, got {}",
+            p.init_step
+        )));
+    }
+    if !p.hessian_threshold.is_finite() {
+        return Err(FeatureError::BadImage(format!(
+            "SURF hessian_threshold must be finite, got {}",
+            p.hessian_threshold
+        )));
+    }
+    Ok(())
+}
+
+/// Keeps the `n` strongest of `points` (ties: the earlier), in their order.
+fn keep_strongest(points: &mut Vec<Point>, n: usize) {
+    if points.len() <= n {
+        return;
+    }
+    let mut idx: Vec<usize> = (0..points.len()).collect();
+    idx.sort_by(|&i, &j| {
+        points[j]
+            .response
+            .total_cmp(&points[i].response)
+            .then(i.cmp(&j))
+    });
+    idx.truncate(n);
+    idx.sort_unstable();
+    *points = idx.into_iter().map(|i| points[i]).collect();
 }
