@@ -6,26 +6,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use glidepath_features::homography::project;
-use glidepath_features::{
-    find_homography, match_descriptors, rgb_to_gray, RansacParams, Roi, Sift, SiftParams,
-};
+use glidepath_features::{find_homography, match_descriptors, RansacParams, Roi, Sift, SiftParams};
 
-use std::path::Path;
-
-fn load(data: &Path, i: usize) -> image::GrayImage {
-    let p = data.join(format!("graf{i}.png"));
-    rgb_to_gray(
-        &image::open(&p)
-            .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-            .to_rgb8(),
-    )
-}
-
-fn truth(data: &Path, n: usize) -> [[f64; 3]; 3] {
-    let s = std::fs::read_to_string(data.join(format!("H1to{n}p"))).unwrap();
-    let v: Vec<f64> = s.split_whitespace().map(|t| t.parse().unwrap()).collect();
-    [[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]]
-}
+#[path = "support/graf.rs"]
+mod graf;
+use graf::{load, truth};
 
 #[test]
 fn graf_1_to_2_matches_and_homography() {
