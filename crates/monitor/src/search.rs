@@ -457,9 +457,11 @@ impl Level {
 
 /// Buffers one template's correlation reuses.
 struct Scratch {
+    /// A template and its mask at the top left of a level-sized image;
+    /// nonzero only in the first `rows` rows.
     pair: Vec<Vec<f32>>,
+    rows: usize,
     spec: Vec<Vec<Complex32>>,
-    prods: Vec<Vec<Complex32>>,
     out: Vec<Vec<f32>>,
     scores: Vec<f32>,
 }
@@ -469,8 +471,8 @@ impl Scratch {
         let zero = Complex32::new(0.0, 0.0);
         Scratch {
             pair: vec![vec![0.0; n]; 2],
+            rows: 0,
             spec: vec![vec![zero; n]; 2],
-            prods: vec![vec![zero; n]; 3],
             out: vec![vec![0.0; n]; 3],
             scores: Vec::new(),
         }
@@ -490,56 +492,58 @@ fn correlate(
     if t.width > sw || t.height > sh {
         return None;
     }
+    // Zero what the last template wrote, then place this one top left.
     for v in s.pair.iter_mut() {
-        v.iter_mut().for_each(|x| *x = 0.0);
+        v[..s.rows * sw].fill(0.0);
     }
-    for y in 0..t.height {
-        for x in 0..t.width {
-            s.pair[0][y * sw + x] = t.data[y * t.width + x];
-            s.pair[1][y * sw + x] = t.mask[y * t.width + x];
+    s.rows = t.height;
+    for (k, values) in [&t.data, &t.mask].into_iter().enumerate() {
+        for (y, row) in values.chunks(t.width).enumerate() {
+            s.pair[k][y * sw..y * sw + t.width].copy_from_slice(row);
         }
     }
     fft.forward_real_rows_t(&s.pair, &mut s.spec, t.height);
-    // Cross-correlations: F ⋆ T, F ⋆ M and F² ⋆ M.
-    let [p0, p1, p2] = &mut s.prods[..] else {
+    // Cross-correlations F ⋆ T (the real part) and F ⋆ M (the imaginary
+    // part) from one inverse transform, F² ⋆ M from another.
+    let (spec_t, spec_m) = (&s.spec[0], &s.spec[1]);
+    let [num, s1, s2] = &mut s.out[..] else {
         return None;
     };
-    let bins = frame[0]
-        .iter()
-        .zip(&frame[1])
-        .zip(s.spec[0].iter().zip(&s.spec[1]));
-    for (i, ((f, f2), (t, m))) in bins.enumerate() {
-        let (t, m) = (t.conj(), m.conj());
-        p0[i] = f * t;
-        p1[i] = f * m;
-        p2[i] = f2 * m;
-    }
-    fft.inverse_real_many_t(&s.prods, &mut s.out);
+    let both = |pack: &mut [Complex32]| {
+        let bins = pack.iter_mut().zip(&frame[0]).zip(spec_t.iter().zip(spec_m));
+        for ((p, f), (t, m)) in bins {
+            // F·conj(T) + i·F·conj(M)
+            *p = f * Complex32::new(t.re + m.im, m.re - t.im);
+        }
+    };
+    fft.inverse_t_with(both, num, Some(s1));
+    let squared = |pack: &mut [Complex32]| {
+        for ((p, f2), m) in pack.iter_mut().zip(&frame[1]).zip(spec_m) {
+            *p = f2 * m.conj();
+        }
+    };
+    fft.inverse_t_with(squared, s2, None);
     let (xs, ys) = (sw - t.width, sh - t.height);
     let cols = xs + 1;
-    s.scores.clear();
-    s.scores.resize(cols * (ys + 1), f32::NEG_INFINITY);
-    let mut scored = 0;
-    let mut best: Option<((usize, usize), f32)> = None;
+    // Every score is written below.
+    s.scores.resize(cols * (ys + 1), 0.0);
     let floor = MIN_FRAME_VARIANCE * t.count;
-    for y in 0..=ys {
-        let row = y * sw;
-        let (num, s1, s2) = (
-            &s.out[0][row..row + cols],
-            &s.out[1][row..row + cols],
-            &s.out[2][row..row + cols],
-        );
-        let dst = &mut s.scores[y * cols..(y + 1) * cols];
-        for x in 0..cols {
-            let var = s2[x] - s1[x] * s1[x] / t.count;
-            if var >= floor {
-                let v = num[x] / (t.energy * var).sqrt();
-                dst[x] = v;
-                scored += 1;
-                if best.is_none_or(|b| v > b.1) {
-                    best = Some(((x, y), v));
-                }
-            }
+    for (y, dst) in s.scores.chunks_mut(cols).enumerate() {
+        let row = y * sw..y * sw + cols;
+        let cells = num[row.clone()].iter().zip(&s1[row.clone()]).zip(&s2[row]);
+        for (d, ((&n, &a), &b)) in dst.iter_mut().zip(cells) {
+            let var = b - a * a / t.count;
+            // Unscored placements are at minus infinity (a select, so that
+            // the loop vectorises).
+            let v = n / (t.energy * var).sqrt();
+            *d = if var >= floor { v } else { f32::NEG_INFINITY };
+        }
+    }
+    let scored = s.scores.iter().filter(|v| v.is_finite()).count();
+    let mut best: Option<((usize, usize), f32)> = None;
+    for (i, &v) in s.scores.iter().enumerate() {
+        if v.is_finite() && best.is_none_or(|b| v > b.1) {
+            best = Some(((i % cols, i / cols), v));
         }
     }
     let (at, score) = best?;

@@ -21,6 +21,9 @@ pub struct Fft2 {
     scratch: Vec<Complex32>,
     tbuf: Vec<Complex32>,
     pack: Vec<Complex32>,
+    /// [`Fft2::forward_real_rows_t`]'s input, zero from row `patch_rows` on.
+    patch: Vec<Complex32>,
+    patch_rows: usize,
 }
 
 impl Fft2 {
@@ -46,6 +49,8 @@ impl Fft2 {
             scratch: vec![Complex32::new(0.0, 0.0); s],
             tbuf: vec![Complex32::new(0.0, 0.0); w * h],
             pack: vec![Complex32::new(0.0, 0.0); w * h],
+            patch: vec![Complex32::new(0.0, 0.0); w * h],
+            patch_rows: 0,
         }
     }
 
@@ -139,15 +144,29 @@ impl Fft2 {
         rows: usize,
     ) {
         let (w, h) = (self.w, self.h);
-        let n = self.len();
-        let mut pack = std::mem::take(&mut self.pack);
+        let mut pack = std::mem::take(&mut self.patch);
         let mut k = 0;
         while k < inp.len() {
             let b = inp.get(k + 1);
-            for i in 0..n {
-                pack[i] = Complex32::new(inp[k][i], b.map_or(0.0, |b| b[i]));
-            }
             let rows = rows.min(h);
+            let filled = rows * w;
+            match b {
+                Some(b) => {
+                    for ((p, &re), &im) in pack[..filled].iter_mut().zip(&inp[k]).zip(b) {
+                        *p = Complex32::new(re, im);
+                    }
+                }
+                None => {
+                    for (p, &re) in pack[..filled].iter_mut().zip(&inp[k]) {
+                        *p = Complex32::new(re, 0.0);
+                    }
+                }
+            }
+            // Rows past the patch: only those an earlier, taller patch wrote.
+            if self.patch_rows > rows {
+                pack[filled..self.patch_rows * w].fill(Complex32::new(0.0, 0.0));
+            }
+            self.patch_rows = rows;
             self.row_f
                 .process_with_scratch(&mut pack[..rows * w], &mut self.scratch);
             transpose(&pack, &mut self.tbuf, w, h);
@@ -158,14 +177,16 @@ impl Fft2 {
             match hi.first_mut().filter(|_| b.is_some()) {
                 Some(ob) => {
                     for x in 0..w {
-                        let nx = (w - x) % w;
+                        let nx = if x == 0 { 0 } else { w - x };
+                        let col = &self.tbuf[x * h..(x + 1) * h];
+                        let mirror = &self.tbuf[nx * h..(nx + 1) * h];
+                        let (ca, cb) = (&mut oa[x * h..(x + 1) * h], &mut ob[x * h..(x + 1) * h]);
                         for y in 0..h {
-                            let i = x * h + y;
-                            let z = self.tbuf[i];
-                            let zc = self.tbuf[nx * h + (h - y) % h].conj();
-                            oa[i] = (z + zc) * 0.5;
+                            let z = col[y];
+                            let zc = mirror[if y == 0 { 0 } else { h - y }].conj();
+                            ca[y] = (z + zc) * 0.5;
                             let d = z - zc;
-                            ob[i] = Complex32::new(d.im * 0.5, -d.re * 0.5);
+                            cb[y] = Complex32::new(d.im * 0.5, -d.re * 0.5);
                         }
                     }
                     k += 2;
@@ -176,43 +197,67 @@ impl Fft2 {
                 }
             }
         }
-        self.pack = pack;
+        self.patch = pack;
     }
 
     /// Inverse transforms of spectra of real signals in the transposed layout
     /// of [`Fft2::forward_real_rows_t`], keeping the real results (row-major).
     pub fn inverse_real_many_t(&mut self, inp: &[Vec<Complex32>], out: &mut [Vec<f32>]) {
+        let n = self.len();
+        for (k, pair) in inp.chunks(2).enumerate() {
+            let (lo, hi) = out.split_at_mut(2 * k + 1);
+            let re = &mut lo[2 * k];
+            match pair {
+                [a, b] => {
+                    let fill = |pack: &mut [Complex32]| {
+                        for ((p, a), b) in pack.iter_mut().zip(a).zip(b) {
+                            // a + i b
+                            *p = Complex32::new(a.re - b.im, a.im + b.re);
+                        }
+                    };
+                    self.inverse_t_with(fill, re, hi.first_mut().map(|v| &mut v[..]));
+                }
+                [a, ..] => self.inverse_t_with(|p| p.copy_from_slice(&a[..n]), re, None),
+                [] => {}
+            }
+        }
+    }
+
+    /// The inverse transform of one spectrum in the transposed layout of
+    /// [`Fft2::forward_real_rows_t`] that `fill` writes (all `w * h` bins),
+    /// normalised by 1/N: its real part into `re` and, when given, its
+    /// imaginary part into `im` (row-major). The spectra `A` and `B` of two
+    /// real signals go back together as `A + iB`; a caller that computes `A`
+    /// and `B` from other spectra can write `A + iB` directly and save their
+    /// buffers.
+    pub fn inverse_t_with(
+        &mut self,
+        fill: impl FnOnce(&mut [Complex32]),
+        re: &mut [f32],
+        im: Option<&mut [f32]>,
+    ) {
         let (w, h) = (self.w, self.h);
         let n = self.len();
         let s = 1.0 / n as f32;
-        let mut pack = std::mem::take(&mut self.pack);
-        let mut k = 0;
-        while k < inp.len() {
-            let b = inp.get(k + 1);
-            for i in 0..n {
-                let a = inp[k][i];
-                pack[i] = match b {
-                    // a + i b
-                    Some(b) => Complex32::new(a.re - b[i].im, a.im + b[i].re),
-                    None => a,
-                };
-            }
-            self.col_i
-                .process_with_scratch(&mut pack, &mut self.scratch);
-            transpose(&pack, &mut self.tbuf, h, w);
-            self.row_i
-                .process_with_scratch(&mut self.tbuf, &mut self.scratch);
-            for i in 0..n {
-                out[k][i] = self.tbuf[i].re * s;
-            }
-            if b.is_some() {
-                for i in 0..n {
-                    out[k + 1][i] = self.tbuf[i].im * s;
+        fill(&mut self.pack[..n]);
+        self.col_i
+            .process_with_scratch(&mut self.pack, &mut self.scratch);
+        transpose(&self.pack, &mut self.tbuf, h, w);
+        self.row_i
+            .process_with_scratch(&mut self.tbuf, &mut self.scratch);
+        match im {
+            Some(im) => {
+                for ((a, b), z) in re.iter_mut().zip(im.iter_mut()).zip(&self.tbuf[..n]) {
+                    *a = z.re * s;
+                    *b = z.im * s;
                 }
             }
-            k += if b.is_some() { 2 } else { 1 };
+            None => {
+                for (a, z) in re.iter_mut().zip(&self.tbuf[..n]) {
+                    *a = z.re * s;
+                }
+            }
         }
-        self.pack = pack;
     }
 
     /// Inverse transforms of spectra of real signals, keeping the real results.
@@ -248,18 +293,9 @@ impl Fft2 {
 }
 
 /// `src` (`w` wide, `h` high, row-major) transposed into `dst` (`h` wide),
-/// in tiles that stay in cache.
+/// by the cache-oblivious transpose rustfft itself uses.
 fn transpose(src: &[Complex32], dst: &mut [Complex32], w: usize, h: usize) {
-    const TILE: usize = 32;
-    for y0 in (0..h).step_by(TILE) {
-        for x0 in (0..w).step_by(TILE) {
-            for y in y0..(y0 + TILE).min(h) {
-                for x in x0..(x0 + TILE).min(w) {
-                    dst[x * h + y] = src[y * w + x];
-                }
-            }
-        }
-    }
+    transpose::transpose(&src[..w * h], &mut dst[..w * h], w, h);
 }
 
 #[cfg(test)]
