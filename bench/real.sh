@@ -21,8 +21,9 @@
 # even positions of the scenarios in numeric order, holdout = odd ones; all by
 # default, which reports both), --limit (only the first N scenarios of the
 # split: OpenCV takes a second or more per 1920x1080 frame), --count
-# (frames on the contact sheet, 12), --video (glidepath in its default video
-# mode, tracking between detections, instead of --stills; OpenCV still
+# (frames on the contact sheet, 12), --video (glidepath told the frames are a
+# video, `[run] stills = false`, tracking between detections, instead of
+# --stills, which is also its default for frames without a clock; OpenCV still
 # detects on every frame).
 # Environment: GLIDEPATH_ARGS (split on spaces) replaces the default
 # `--stills --config OUTDIR/no-cache.toml` (no reference cache is written into DIR), for example with a --config that stands in for it on a binary
@@ -30,7 +31,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 usage() { sed -n '\|^#   bench/real.sh|,/^#$/p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
-data=""; out=""; bin=${GLIDEPATH:-}; jobs=1; split=all; limit=""; count=12; mode=--stills
+data=""; out=""; bin=${GLIDEPATH:-}; jobs=1; split=all; limit=""; count=12; mode=--stills; video=0
 while (( $# )); do
   [[ $1 == --@(out|bin|jobs|split|limit|count) && $# -lt 2 ]] && { echo "real.sh: $1 needs a value" >&2; usage; }
   case $1 in
@@ -40,7 +41,7 @@ while (( $# )); do
     --split) split=$2; shift 2 ;;
     --limit) limit=$2; shift 2 ;;
     --count) count=$2; shift 2 ;;
-    --video) mode=""; shift ;;
+    --video) video=1; shift ;;
     --) shift; break ;;
     -h|--help) usage ;;
     -*) echo "real.sh: unknown option $1" >&2; usage ;;
@@ -74,8 +75,13 @@ bin=$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")
 # (refs/.glidepath-cache) into it.
 mkdir -p "$out"
 printf '[sift]\ncache = false\n' >"$out/no-cache.toml"
+config=$out/no-cache.toml
+if (( video )); then
+  mode=""; config=$out/video.toml
+  printf '[sift]\ncache = false\n[run]\nstills = false\n' >"$config"
+fi
 # The glidepath flags reach the workers through the environment (one per line).
-read -r -a flags <<<"${GLIDEPATH_ARGS-$mode --config $out/no-cache.toml}"
+read -r -a flags <<<"${GLIDEPATH_ARGS-$mode --config $config}"
 flags+=("$@")
 RUN_FLAGS=""; (( ${#flags[@]} )) && RUN_FLAGS=$(printf '%s\n' "${flags[@]}")
 if grep -qx -- --stills <<<"$RUN_FLAGS" && ! "$bin" run --help 2>/dev/null | grep -q -- '--stills'; then

@@ -127,7 +127,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             telemetry: None,
             annotate,
             log: None,
-            fps: base.fps,
+            fps: Some(base.fps),
             quiet: args.quiet,
             web: Default::default(),
         };

@@ -6,8 +6,8 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use glidepath_io::{read_telemetry, Decision, FrameSource, ResultWriter, TelemetryRow};
 use glidepath_monitor::{
-    Config, DecisionMode, FrameInput, FrameRecord, Monitor, ReferenceLibrary, TelemetrySample,
-    TrackerChoice,
+    Config, DecisionMode, FrameInput, FrameRecord, Monitor, ReferenceLibrary, Stills,
+    TelemetrySample, TrackerChoice,
 };
 use glidepath_video::annotate::{draw_overlay, Overlay};
 use glidepath_video::{AnnotateSink, VideoReader};
@@ -57,7 +57,8 @@ pub struct Args {
     pub tracker: Option<TrackerArg>,
     /// Every frame is an independent image (stills seconds apart): no track,
     /// keyframe, pooling or anything else carried between frames, SIFT on the
-    /// whole frame at full size (the config's run.stills).
+    /// whole frame at full size (the config's run.stills). This is the default
+    /// for image frames without a clock (no telemetry times, no --fps).
     #[arg(long)]
     pub stills: bool,
     /// telemetry.csv (instead of the scenario's; aligned to frames by time for --video).
@@ -72,9 +73,12 @@ pub struct Args {
     /// fallback found the runway) as CSV: frame,source,decision,reference,inliers,note.
     #[arg(long)]
     pub log: Option<PathBuf>,
-    /// Frame rate assumed for image frames without telemetry times.
-    #[arg(long, default_value_t = 30.0)]
-    pub fps: f64,
+    /// The frame rate of image frames without telemetry times: they are then
+    /// a video, tracked between detections. Without it (and without
+    /// telemetry) image frames carry no clock and are taken as independent
+    /// stills, unless the config says run.stills = false (then 30 fps).
+    #[arg(long)]
+    pub fps: Option<f64>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -88,6 +92,9 @@ pub struct Args {
 pub struct RunSummary {
     /// Frames processed (including failed ones).
     pub frames: u64,
+    /// Whether they were taken as independent stills (`run.stills`, or no
+    /// clock under "auto") rather than a video.
+    pub stills: bool,
     /// Frames with the monitor active.
     pub active_frames: u64,
     /// Frames where SIFT detection ran.
@@ -125,6 +132,7 @@ impl RunSummary {
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({
             "frames": self.frames,
+            "stills": self.stills,
             "active_frames": self.active_frames,
             "detect_runs": self.detect_runs,
             "detections": self.detections,
@@ -179,8 +187,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// Prints the end-of-run summary.
 pub fn print_summary(s: &RunSummary) {
     println!(
-        "frames {} (active {}), detection ran on {}, accepted {} ({} from a keyframe, {} from pooled matches), runway reported on {}, decode failures {}",
+        "frames {} as {} (active {}), detection ran on {}, accepted {} ({} from a keyframe, {} from pooled matches), runway reported on {}, decode failures {}",
         s.frames,
+        if s.stills { "independent stills" } else { "a video" },
         s.active_frames,
         s.detect_runs,
         s.detections,
@@ -217,7 +226,7 @@ pub fn load_config(args: &Args) -> anyhow::Result<Config> {
             };
         }
         if args.stills {
-            cfg.run.stills = true;
+            cfg.run.stills = Stills::Yes;
         }
     })
 }
@@ -260,6 +269,16 @@ pub fn execute_with(
         Some(p) => Some(read_telemetry(p)?),
         None => inputs.telemetry.clone(),
     };
+    // Frames with no clock may be seconds apart or in any order: stills.
+    let clocked = is_video || telemetry.is_some() || args.fps.is_some();
+    let mut cfg = cfg;
+    cfg.run.stills = cfg.run.stills.resolve(clocked);
+    if cfg.run.stills.is_stills() && !args.stills {
+        log::info!(
+            "the frames carry no clock (no telemetry times, no --fps): each is taken as a \
+             still; give --fps to track them as a video"
+        );
+    }
     let camera = inputs.camera.clone();
     let refs_dir = inputs.refs_dir.clone();
 
@@ -282,6 +301,7 @@ pub fn execute_with(
     for p in &library.problems {
         eprintln!("warning: {p}");
     }
+    let stills = cfg.run.stills.is_stills();
     let mut monitor = Monitor::new(cfg, library, camera.clone(), inputs.runway.clone())?;
 
     // Telemetry sorted by time, for alignment.
@@ -291,7 +311,7 @@ pub fn execute_with(
     }
 
     // Frames.
-    let fps = if args.fps > 0.0 { args.fps } else { 30.0 };
+    let fps = args.fps.filter(|f| *f > 0.0).unwrap_or(30.0);
     let (total, frames): (Option<u64>, Box<dyn Iterator<Item = FrameItem>>) = match frames_src {
         FrameSource::Images(paths) => {
             let n = paths.len() as u64;
@@ -463,6 +483,7 @@ pub fn execute_with(
     let (mean, p95) = mean_p95(&ms);
     Ok(RunSummary {
         frames: n,
+        stills,
         active_frames: stats.active_frames,
         detect_runs: stats.detect_runs,
         detections: stats.detections,

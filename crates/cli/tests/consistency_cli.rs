@@ -243,3 +243,66 @@ fn v_and_rust_log_turn_on_the_log() {
     assert!(o.status.success(), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The sources column of a results.csv.
+fn sources(csv: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "source").unwrap();
+    lines
+        .map(|l| l.split(',').nth(col).unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn image_frames_without_a_clock_are_stills_and_fps_makes_them_a_video() {
+    let d = out_dir("clockless");
+    let sc = d.join("scenario");
+    std::fs::create_dir_all(&sc).unwrap();
+    // The tiny approach without its telemetry: frames with no times.
+    for f in ["camera.json", "truth.csv"] {
+        std::fs::copy(tiny().join(f), sc.join(f)).unwrap();
+    }
+    for sub in ["frames", "refs"] {
+        std::fs::create_dir_all(sc.join(sub)).unwrap();
+        for e in std::fs::read_dir(tiny().join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_file() {
+                std::fs::copy(&p, sc.join(sub).join(p.file_name().unwrap())).unwrap();
+            }
+        }
+    }
+    let run = |out: &str, extra: &[&str]| {
+        let o = glidepath()
+            .arg("run")
+            .arg(&sc)
+            .arg("--out")
+            .arg(d.join(out))
+            .args(["-q", "-v", "--config"])
+            .arg(d.join("no-cache.toml"))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        (sources(&d.join(out)), stderr(&o))
+    };
+    std::fs::write(d.join("no-cache.toml"), "[sift]\ncache = false\n").unwrap();
+    // No clock: every frame a still, nothing tracked, and the log says why.
+    let (stills, log) = run("stills.csv", &[]);
+    assert!(stills.iter().any(|s| s == "detect"), "{stills:?}");
+    assert!(stills.iter().all(|s| s != "track"), "{stills:?}");
+    assert!(log.contains("no clock") && log.contains("--fps"), "{log}");
+    // A stated frame rate makes them a video: detections are tracked on.
+    let (video, log) = run("video.csv", &["--fps", "5"]);
+    assert!(video.iter().any(|s| s == "track"), "{video:?}");
+    assert!(!log.contains("no clock"), "{log}");
+    // So does the config.
+    std::fs::write(
+        d.join("no-cache.toml"),
+        "[sift]\ncache = false\n[run]\nstills = false\n",
+    )
+    .unwrap();
+    let (config_video, _) = run("config-video.csv", &[]);
+    assert_eq!(config_video, video);
+}

@@ -40,11 +40,13 @@ pub struct Config {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RunConfig {
-    /// Every frame is an independent image (photographs seconds apart, a
-    /// shuffled test set): nothing is carried from one frame to the next, no
-    /// track, keyframe, pooled matches or prior; SIFT runs on the whole frame
-    /// at its full size. The decision counter still runs over the frames.
-    pub stills: bool,
+    /// Whether every frame is an independent image (photographs seconds
+    /// apart, a shuffled test set): then nothing is carried from one frame to
+    /// the next, no track, keyframe, pooled matches or prior, and SIFT runs
+    /// on the whole frame at its full size. The decision counter still runs
+    /// over the frames. `"auto"` (the default): stills when the frames carry
+    /// no clock; see [`Stills`].
+    pub stills: Stills,
     /// The decoded-size limit for frames and references, in megapixels
     /// (width × height / 10⁶), checked on the file's header before decoding:
     /// a larger image is an error naming it, its size and the limit.
@@ -54,8 +56,80 @@ pub struct RunConfig {
 impl Default for RunConfig {
     fn default() -> Self {
         Self {
-            stills: false,
+            stills: Stills::Auto,
             max_image_megapixels: glidepath_io::DEFAULT_MAX_IMAGE_PIXELS as f64 / 1e6,
+        }
+    }
+}
+
+/// How the frames of a run relate to each other: `true`, `false` or
+/// `"auto"` in the config.
+///
+/// A track may only carry on between frames a moment apart. Frames that
+/// carry no clock (image files without telemetry times and without a stated
+/// frame rate) may be seconds or minutes apart, or in any order, so under
+/// `Auto` the caller that knows where the frames come from treats them as
+/// stills: `glidepath run` does. A [`crate::Monitor`] given `Auto` tracks
+/// (its callers pass frame times: a video's, the telemetry's, the
+/// receiver's clock).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(try_from = "StillsValue", into = "StillsValue")]
+pub enum Stills {
+    /// Stills when the frames carry no clock, else a video.
+    #[default]
+    Auto,
+    /// Every frame is an independent image.
+    Yes,
+    /// The frames are a video: tracked between detections.
+    No,
+}
+
+impl Stills {
+    /// Whether the frames are to be taken as independent stills (`Auto`
+    /// counts as a video: see [`Stills::resolve`]).
+    pub fn is_stills(self) -> bool {
+        self == Stills::Yes
+    }
+
+    /// `Auto` decided for frames that carry a clock (`clocked`) or not; a
+    /// stated choice stays.
+    pub fn resolve(self, clocked: bool) -> Stills {
+        match self {
+            Stills::Auto if clocked => Stills::No,
+            Stills::Auto => Stills::Yes,
+            stated => stated,
+        }
+    }
+}
+
+/// `stills` as written in TOML: a boolean or the word "auto".
+#[derive(Serialize, Deserialize)]
+#[serde(untagged)]
+enum StillsValue {
+    Flag(bool),
+    Word(String),
+}
+
+impl TryFrom<StillsValue> for Stills {
+    type Error = String;
+    fn try_from(v: StillsValue) -> Result<Self, Self::Error> {
+        match v {
+            StillsValue::Flag(true) => Ok(Stills::Yes),
+            StillsValue::Flag(false) => Ok(Stills::No),
+            StillsValue::Word(w) if w == "auto" => Ok(Stills::Auto),
+            StillsValue::Word(w) => Err(format!(
+                "stills is true, false or \"auto\", not \"{w}\""
+            )),
+        }
+    }
+}
+
+impl From<Stills> for StillsValue {
+    fn from(s: Stills) -> Self {
+        match s {
+            Stills::Auto => StillsValue::Word("auto".into()),
+            Stills::Yes => StillsValue::Flag(true),
+            Stills::No => StillsValue::Flag(false),
         }
     }
 }
@@ -151,7 +225,7 @@ impl Config {
     /// tracker, plane track, keyframe or pooling, and detection on every frame.
     pub fn effective(&self, frame_width: u32) -> Config {
         let mut c = self.clone();
-        if c.run.stills {
+        if c.run.stills.is_stills() {
             c.track.tracker = TrackerChoice::None;
             c.track.planar = false;
             c.track.refine_every = 1;
@@ -1123,7 +1197,7 @@ mod tests {
         assert_eq!(video.effective(3840).sift.max_frame_features, 3375);
         assert_eq!(video.effective(2560).sift.max_frame_features, 1500);
         let mut c = Config::default();
-        c.run.stills = true;
+        c.run.stills = Stills::Yes;
         let e = c.effective(1920);
         assert_eq!(e.track.tracker, TrackerChoice::None);
         assert_eq!(e.detect.model, FitModel::Similarity);
@@ -1139,12 +1213,21 @@ mod tests {
         assert_eq!(c.effective(3840).sift.max_frame_features, 13500);
         // A frame narrower than max_frame_width keeps the budget.
         assert_eq!(c.effective(640).sift.max_frame_features, 1500);
-        assert!(
-            Config::from_toml_str("[run]\nstills = true\n")
-                .unwrap()
-                .run
-                .stills
-        );
+        let stills = |t: &str| Config::from_toml_str(t).map(|c| c.run.stills);
+        assert_eq!(stills("[run]\nstills = true\n").ok(), Some(Stills::Yes));
+        assert_eq!(stills("[run]\nstills = false\n").ok(), Some(Stills::No));
+        assert_eq!(stills("[run]\nstills = \"auto\"\n").ok(), Some(Stills::Auto));
+        assert_eq!(stills("").ok(), Some(Stills::Auto));
+        let err = stills("[run]\nstills = \"yes\"\n").unwrap_err().to_string();
+        assert!(err.contains("stills") && err.contains("auto"), "{err}");
+        // Auto tracks a monitor's frames; a caller without a clock resolves it.
+        assert!(!Stills::Auto.is_stills());
+        assert_eq!(Stills::Auto.resolve(false), Stills::Yes);
+        assert_eq!(Stills::Auto.resolve(true), Stills::No);
+        assert_eq!(Stills::No.resolve(false), Stills::No);
+        let round = Config::default().to_toml_string();
+        assert!(round.contains("stills = \"auto\""), "{round}");
+        assert_eq!(Config::from_toml_str(&round).unwrap(), Config::default());
         assert!(Config::from_toml_str("[detect]\nmin_runway_inliers = 2\n").is_err());
         assert_eq!(
             Config::from_toml_str("[detect]\nmodel = \"homography\"\n")

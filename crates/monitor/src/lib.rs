@@ -37,7 +37,7 @@ mod verify;
 
 pub use config::{
     Config, DecisionConfig, DecisionMode, DetectConfig, FitModel, GapAction, PoseConfig, RunConfig,
-    SiftConfig, StaleAction, TelemetryConfig, TelemetryMode, TrackConfig, TrackerChoice,
+    SiftConfig, StaleAction, Stills, TelemetryConfig, TelemetryMode, TrackConfig, TrackerChoice,
 };
 pub use library::{Reference, ReferenceLibrary};
 pub use monitor::{Monitor, MonitorStats};

@@ -692,7 +692,7 @@ impl Monitor {
     pub fn step(&mut self, input: FrameInput<'_>) -> FrameRecord {
         let t0 = Instant::now();
         self.stats.frames += 1;
-        if self.cfg.run.stills {
+        if self.cfg.run.stills.is_stills() {
             // An independent image: nothing seen before may place the runway.
             self.reset_vision();
         }
@@ -838,7 +838,7 @@ impl Monitor {
                 // The plane track checks itself against the ground's motion
                 // every frame; a box tracker follows whatever looks most like
                 // its template, so only its track is tested.
-                if !self.cfg.run.stills && self.plane.is_none() {
+                if !self.cfg.run.stills.is_stills() && self.plane.is_none() {
                     self.glimpse = rec.bbox.and_then(|b| Glimpse::take(img, &b));
                 }
             }

@@ -120,7 +120,7 @@ fn run_with(cfg: &Config, lib: ReferenceLibrary, img: &RgbImage) -> FrameRecord 
 /// counts out of reach, weak fits off), as for a runway a few pixels across.
 fn stills_without_fits() -> Config {
     let mut cfg = Config::default();
-    cfg.run.stills = true;
+    cfg.run.stills = glidepath_monitor::Stills::Yes;
     cfg.detect.min_runway_inliers = 100_000;
     cfg.detect.weak_min_inliers = 0;
     cfg

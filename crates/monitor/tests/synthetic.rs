@@ -460,7 +460,7 @@ fn fits_too_weak_to_stand_alone_are_left_to_the_pixels() {
     // the true runway, find nothing on a frame without one, and give nothing
     // when switched off.
     let mut cfg = Config::default();
-    cfg.run.stills = true;
+    cfg.run.stills = glidepath_monitor::Stills::Yes;
     cfg.detect.min_runway_inliers = 100_000;
     let r = reference();
     let bg = background(7);
