@@ -117,9 +117,7 @@ impl TryFrom<StillsValue> for Stills {
             StillsValue::Flag(true) => Ok(Stills::Yes),
             StillsValue::Flag(false) => Ok(Stills::No),
             StillsValue::Word(w) if w == "auto" => Ok(Stills::Auto),
-            StillsValue::Word(w) => Err(format!(
-                "stills is true, false or \"auto\", not \"{w}\""
-            )),
+            StillsValue::Word(w) => Err(format!("stills is true, false or \"auto\", not \"{w}\"")),
         }
     }
 }
@@ -1216,7 +1214,10 @@ mod tests {
         let stills = |t: &str| Config::from_toml_str(t).map(|c| c.run.stills);
         assert_eq!(stills("[run]\nstills = true\n").ok(), Some(Stills::Yes));
         assert_eq!(stills("[run]\nstills = false\n").ok(), Some(Stills::No));
-        assert_eq!(stills("[run]\nstills = \"auto\"\n").ok(), Some(Stills::Auto));
+        assert_eq!(
+            stills("[run]\nstills = \"auto\"\n").ok(),
+            Some(Stills::Auto)
+        );
         assert_eq!(stills("").ok(), Some(Stills::Auto));
         let err = stills("[run]\nstills = \"yes\"\n").unwrap_err().to_string();
         assert!(err.contains("stills") && err.contains("auto"), "{err}");

@@ -377,21 +377,29 @@ pub(crate) fn search(
         };
         levels.iter().map(new).collect()
     };
-    let one = |kit: &mut Vec<(Fft2, Scratch)>, t: &Template| {
-        let ((fft, scratch), level) = (kit.get_mut(t.level)?, levels.get(t.level)?);
-        correlate(fft, &level.spectra, t, level.size, scratch)
+    let one = |kit: &mut Vec<(Fft2, Scratch)>, &(a, b): &(usize, Option<usize>)| {
+        let ts: Vec<&Template> = [Some(a), b]
+            .into_iter()
+            .flatten()
+            .filter_map(|i| templates.list.get(i))
+            .collect();
+        let level = ts.first().map_or(0, |t| t.level);
+        match (kit.get_mut(level), levels.get(level)) {
+            (Some((fft, scratch)), Some(l)) => correlate(fft, &l.spectra, &ts, l.size, scratch),
+            _ => vec![None; ts.len()],
+        }
     };
-    let peaks: Vec<_> = match pool {
+    let jobs = pairs(&templates.list);
+    let peaks: Vec<Option<Peak>> = match pool {
         Some(pool) => pool.install(|| {
-            templates
-                .list
-                .par_iter()
-                .map_init(kit, |k, t| one(k, t))
+            jobs.par_iter()
+                .map_init(kit, |k, j| one(k, j))
+                .flatten_iter()
                 .collect()
         }),
         None => {
             let mut k = kit();
-            templates.list.iter().map(|t| one(&mut k, t)).collect()
+            jobs.iter().flat_map(|j| one(&mut k, j)).collect()
         }
     };
     let mut best: Vec<Placement> = Vec::new();
@@ -461,7 +469,9 @@ struct Scratch {
     /// nonzero only in the first `rows` rows.
     pair: Vec<Vec<f32>>,
     rows: usize,
+    /// The spectra of two templates and their masks: T₀, M₀, T₁, M₁.
     spec: Vec<Vec<Complex32>>,
+    /// F ⋆ T, F ⋆ M and F² ⋆ M of the first template, then of the second.
     out: Vec<Vec<f32>>,
     scores: Vec<f32>,
 }
@@ -472,63 +482,137 @@ impl Scratch {
         Scratch {
             pair: vec![vec![0.0; n]; 2],
             rows: 0,
-            spec: vec![vec![zero; n]; 2],
-            out: vec![vec![0.0; n]; 3],
+            spec: vec![vec![zero; n]; 4],
+            out: vec![vec![0.0; n]; 6],
             scores: Vec::new(),
         }
     }
 }
 
-/// Template `t` correlated with the frame whose band-pass and its square have
-/// the spectra `frame`: (best correlation, best elsewhere, its placement, how
-/// many placements were scored).
+/// A template's best placement: (its correlation, the template's best
+/// elsewhere, where, how many placements were scored).
+type Peak = (f64, f64, (usize, usize), usize);
+
+/// The templates of `list` in pairs for [`correlate`]: neighbours in the
+/// list on the same level, in order (a template without a partner alone).
+fn pairs(list: &[Template]) -> Vec<(usize, Option<usize>)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < list.len() {
+        let partner = list.get(i + 1).filter(|u| u.level == list[i].level);
+        out.push((i, partner.map(|_| i + 1)));
+        i += if partner.is_some() { 2 } else { 1 };
+    }
+    out
+}
+
+/// Template `t` and its mask placed at the top left of the level-sized
+/// buffers `dst`, whose first `*rows` rows the last one wrote.
+fn place(dst: &mut [Vec<f32>], rows: &mut usize, t: &Template, sw: usize) {
+    for v in dst.iter_mut() {
+        v[..*rows * sw].fill(0.0);
+    }
+    *rows = t.height;
+    for (k, values) in [&t.data, &t.mask].into_iter().enumerate() {
+        for (y, row) in values.chunks(t.width).enumerate() {
+            dst[k][y * sw..y * sw + t.width].copy_from_slice(row);
+        }
+    }
+}
+
+/// One or two templates of a level (`ts`) correlated with the frame whose
+/// band-pass and its square have the spectra `frame`: each one's peak.
+/// Two go through five transforms instead of six: F ⋆ T and F ⋆ M of each
+/// share one inverse transform, and F² ⋆ M of both another.
 fn correlate(
     fft: &mut Fft2,
     frame: &[Vec<Complex32>],
-    t: &Template,
+    ts: &[&Template],
     (sw, sh): (usize, usize),
     s: &mut Scratch,
-) -> Option<(f64, f64, (usize, usize), usize)> {
-    if t.width > sw || t.height > sh {
-        return None;
+) -> Vec<Option<Peak>> {
+    let fits: Vec<&Template> = ts
+        .iter()
+        .copied()
+        .filter(|t| t.width <= sw && t.height <= sh)
+        .collect();
+    for (k, t) in fits.iter().enumerate() {
+        place(&mut s.pair, &mut s.rows, t, sw);
+        fft.forward_real_rows_t(&s.pair, &mut s.spec[2 * k..2 * k + 2], t.height);
     }
-    // Zero what the last template wrote, then place this one top left.
-    for v in s.pair.iter_mut() {
-        v[..s.rows * sw].fill(0.0);
-    }
-    s.rows = t.height;
-    for (k, values) in [&t.data, &t.mask].into_iter().enumerate() {
-        for (y, row) in values.chunks(t.width).enumerate() {
-            s.pair[k][y * sw..y * sw + t.width].copy_from_slice(row);
-        }
-    }
-    fft.forward_real_rows_t(&s.pair, &mut s.spec, t.height);
-    // Cross-correlations F ⋆ T (the real part) and F ⋆ M (the imaginary
-    // part) from one inverse transform, F² ⋆ M from another.
-    let (spec_t, spec_m) = (&s.spec[0], &s.spec[1]);
-    let [num, s1, s2] = &mut s.out[..] else {
-        return None;
+    let (specs, out) = (&s.spec, &mut s.out);
+    let [num0, s10, s20, num1, s11, s21] = &mut out[..] else {
+        return Vec::new();
     };
-    let both = |pack: &mut [Complex32]| {
-        let bins = pack.iter_mut().zip(&frame[0]).zip(spec_t.iter().zip(spec_m));
-        for ((p, f), (t, m)) in bins {
-            // F·conj(T) + i·F·conj(M)
-            *p = f * Complex32::new(t.re + m.im, m.re - t.im);
-        }
-    };
-    fft.inverse_t_with(both, num, Some(s1));
-    let squared = |pack: &mut [Complex32]| {
-        for ((p, f2), m) in pack.iter_mut().zip(&frame[1]).zip(spec_m) {
-            *p = f2 * m.conj();
+    // F·conj(T) + i·F·conj(M) of template k.
+    let both = |k: usize| {
+        let (spec_t, spec_m) = (&specs[2 * k], &specs[2 * k + 1]);
+        move |pack: &mut [Complex32]| {
+            let bins = pack
+                .iter_mut()
+                .zip(&frame[0])
+                .zip(spec_t.iter().zip(spec_m));
+            for ((p, f), (t, m)) in bins {
+                *p = f * Complex32::new(t.re + m.im, m.re - t.im);
+            }
         }
     };
-    fft.inverse_t_with(squared, s2, None);
+    // F²·conj(M₀) (+ i·F²·conj(M₁) when there are two).
+    let squared = |two: bool| {
+        let (m0, m1) = (&specs[1], &specs[3]);
+        move |pack: &mut [Complex32]| {
+            let bins = pack.iter_mut().zip(&frame[1]).zip(m0.iter().zip(m1));
+            for ((p, f2), (a, b)) in bins {
+                let b = if two { *b } else { Complex32::new(0.0, 0.0) };
+                *p = f2 * Complex32::new(a.re + b.im, b.re - a.im);
+            }
+        }
+    };
+    let two = fits.len() == 2;
+    if fits.is_empty() {
+        return vec![None; ts.len()];
+    }
+    fft.inverse_t_with(both(0), num0, Some(s10));
+    if two {
+        fft.inverse_t_with(both(1), num1, Some(s11));
+        fft.inverse_t_with(squared(true), s20, Some(s21));
+    } else {
+        fft.inverse_t_with(squared(false), s20, None);
+    }
+    let sums = [(&*num0, &*s10, &*s20), (&*num1, &*s11, &*s21)];
+    let mut peaks = fits
+        .iter()
+        .zip(sums)
+        .map(|(t, (num, s1, s2))| score(num, s1, s2, t, (sw, sh), &mut s.scores));
+    // Back in the order given, None for a template too large for the level.
+    ts.iter()
+        .map(|t| {
+            if t.width <= sw && t.height <= sh {
+                peaks.next().flatten()
+            } else {
+                None
+            }
+        })
+        .collect()
+}
+
+/// Template `t`'s normalised correlation at every placement on a level of
+/// `(sw, sh)` from F ⋆ T (`num`), F ⋆ M (`s1`) and F² ⋆ M (`s2`): its peak,
+/// None when no placement has the texture to be scored.
+fn score(
+    num: &[f32],
+    s1: &[f32],
+    s2: &[f32],
+    t: &Template,
+    (sw, sh): (usize, usize),
+    scores: &mut Vec<f32>,
+) -> Option<Peak> {
     let (xs, ys) = (sw - t.width, sh - t.height);
     let cols = xs + 1;
     // Every score is written below.
-    s.scores.resize(cols * (ys + 1), 0.0);
+    scores.resize(cols * (ys + 1), 0.0);
     let floor = MIN_FRAME_VARIANCE * t.count;
-    for (y, dst) in s.scores.chunks_mut(cols).enumerate() {
+    for (y, dst) in scores.chunks_mut(cols).enumerate() {
         let row = y * sw..y * sw + cols;
         let cells = num[row.clone()].iter().zip(&s1[row.clone()]).zip(&s2[row]);
         for (d, ((&n, &a), &b)) in dst.iter_mut().zip(cells) {
@@ -539,15 +623,15 @@ fn correlate(
             *d = if var >= floor { v } else { f32::NEG_INFINITY };
         }
     }
-    let scored = s.scores.iter().filter(|v| v.is_finite()).count();
+    let scored = scores.iter().filter(|v| v.is_finite()).count();
     let mut best: Option<((usize, usize), f32)> = None;
-    for (i, &v) in s.scores.iter().enumerate() {
+    for (i, &v) in scores.iter().enumerate() {
         if v.is_finite() && best.is_none_or(|b| v > b.1) {
             best = Some(((i % cols, i / cols), v));
         }
     }
     let (at, score) = best?;
-    let elsewhere = peak_apart(&s.scores, cols, at, (t.width / 2, t.height / 2));
+    let elsewhere = peak_apart(scores, cols, at, (t.width / 2, t.height / 2));
     Some((score as f64, elsewhere as f64, at, scored))
 }
 
@@ -702,6 +786,41 @@ mod tests {
         let alone = search(&frame, &templates, None);
         assert_eq!(alone.len(), 2);
         assert_eq!(search(&frame, &templates, Some(&pool)), alone);
+    }
+
+    #[test]
+    fn two_templates_correlated_together_peak_as_each_alone() {
+        let reference = patch(60, 40, 1);
+        let frame = frame_with(&reference, (210, 95), 320, 240);
+        let refs = [SearchReference {
+            image: &reference,
+            runway: [20.0, 12.0, 40.0, 28.0],
+        }];
+        let templates = Templates::new(&refs, 320, 240);
+        let (a, b) = (&templates.list[0], &templates.list[1]);
+        assert_eq!(a.level, b.level);
+        assert_eq!(pairs(&templates.list)[0], (0, Some(1)));
+        let level = Level::new(&frame, templates.levels[a.level].0);
+        let mut fft = Fft2::new(level.size.0, level.size.1);
+        let mut scratch = Scratch::new(level.size.0 * level.size.1);
+        let mut run =
+            |ts: &[&Template]| correlate(&mut fft, &level.spectra, ts, level.size, &mut scratch);
+        let together = run(&[a, b]);
+        let alone = [run(&[a])[0], run(&[b])[0]];
+        for (t, o) in together.iter().zip(alone) {
+            let (t, o) = (t.unwrap(), o.unwrap());
+            assert!(
+                (t.0 - o.0).abs() < 1e-4 && (t.1 - o.1).abs() < 1e-4,
+                "{t:?} {o:?}"
+            );
+            assert_eq!((t.2, t.3), (o.2, o.3));
+        }
+        // A template larger than the level gives None in its place.
+        let small = Level::new(&RgbImage::new(16, 16), 1);
+        let mut fft = Fft2::new(16, 16);
+        let mut scratch = Scratch::new(256);
+        let big = correlate(&mut fft, &small.spectra, &[a, b], small.size, &mut scratch);
+        assert_eq!(big, vec![None, None]);
     }
 
     /// A placement of reference `reference` with these correlations, its box
