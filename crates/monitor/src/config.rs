@@ -755,8 +755,14 @@ pub struct DetectConfig {
     /// every side). Only they place the runway: a fit to the cockpit's frame
     /// or the skyline in a reference's context has many inliers and none
     /// there. A similarity has 4 degrees of freedom, so 5 over-determine it
-    /// more than 8 do a homography's 8.
+    /// more than 8 do a homography's 8. Also what a homography fit needs
+    /// near the runway without a survey.
     pub min_runway_inliers: usize,
+    /// With the similarity model: when no reference fits as a similarity and
+    /// nothing else places the runway either, the two best-matched references
+    /// are fitted as a homography (every check of a fit applied). Close to
+    /// the runway its picture is a trapezoid that a similarity cannot map.
+    pub perspective: bool,
 }
 
 /// The map fitted from a reference's matched keypoints to the frame's when
@@ -811,6 +817,7 @@ impl Default for DetectConfig {
             model: FitModel::Similarity,
             zoom: true,
             min_runway_inliers: 5,
+            perspective: true,
         }
     }
 }

@@ -287,6 +287,9 @@ struct UnmatchedFrame {
     /// Poses of the references tried that failed only on their inlier count,
     /// for the photometric check (see [`crate::verify`]).
     weak: Vec<Detection>,
+    /// A homography fit of the best-matched references where no similarity
+    /// fitted, the last resort (see [`Monitor::perspective_fit`]).
+    perspective: Option<Detection>,
 }
 
 /// The frame's keypoints: full-resolution pixels, and normalised image
@@ -1612,6 +1615,7 @@ impl Monitor {
             .as_mut()
             .map(|u| std::mem::take(&mut u.weak))
             .unwrap_or_default();
+        let perspective = unmatched.as_mut().and_then(|u| u.perspective.take());
         let result = if self.cfg.detect.lights {
             self.detect_after_sift(img, roi, sample, why, &mut unmatched)
         } else {
@@ -1676,6 +1680,11 @@ impl Monitor {
                     .map_err(|e| format!("{why}; picture search: {e}"))
             }
             result => result,
+        };
+        // The last resort: a homography where no similarity fitted.
+        let result = match (result, perspective) {
+            (Err(_), Some(d)) => Ok(d),
+            (result, _) => result,
         };
         // A detection the pixels confirmed is weak evidence: the pool keeps
         // gathering matches until one stands on its own.
@@ -2179,6 +2188,9 @@ impl Monitor {
                 }
             }
         }
+        let perspective = (every && found.is_none() && roi.is_none())
+            .then(|| self.perspective_fit(&scored, &frame, f, w, h, sample))
+            .flatten();
         // When no library reference is accepted: the keyframe (see [`Keyframe`]),
         // unless its chain started from the runway's lights while the lights
         // detector is on, which then goes first (see `detect`).
@@ -2240,10 +2252,48 @@ impl Monitor {
                         size: (w, h),
                         pool,
                         weak,
+                        perspective,
                     })),
                 ))
             }
         }
+    }
+
+    /// Without a survey, for a frame where no reference fitted as a
+    /// similarity: the best-matched two (most good matches) fitted as a
+    /// homography, every check of a fit applied (inliers, their share, the
+    /// runway's own support, the scale across the runway, the polygon). Near
+    /// the runway its picture is a trapezoid that a similarity cannot map;
+    /// the homography's extra freedom makes it the last resort, taken only
+    /// when the picture search finds nothing either.
+    fn perspective_fit(
+        &mut self,
+        scored: &[(usize, Vec<glidepath_features::Match>)],
+        frame: &FramePoints,
+        f: f64,
+        w: u32,
+        h: u32,
+        sample: Option<&TelemetrySample>,
+    ) -> Option<Detection> {
+        if !self.cfg.detect.perspective {
+            return None;
+        }
+        let min_matches = self.cfg.detect.min_matches;
+        let saved = std::mem::replace(&mut self.cfg.detect.model, FitModel::Homography);
+        let mut fit = None;
+        for (li, matches) in scored.iter().take(2) {
+            if matches.len() < min_matches {
+                break;
+            }
+            let mut unused = None;
+            let target = Target::Library(*li);
+            if let Ok(d) = self.try_target(target, matches, frame, f, w, h, sample, &mut unused) {
+                fit = Some(d);
+                break;
+            }
+        }
+        self.cfg.detect.model = saved;
+        fit
     }
 
     /// Where to look closer (reference, similarity): the fit with the most
@@ -2633,6 +2683,15 @@ impl Monitor {
             return Err(format!("{inl} inliers (< {})", dc.min_inliers));
         } else {
             ratio_ok(inl)?;
+            if self.plane.is_none() {
+                let near = runway_support(src, &hm.inliers, corners, pre.map(|p| p.0));
+                if near < dc.min_runway_inliers {
+                    return Err(format!(
+                        "{near} inliers near the runway (< {}), {inl} in all",
+                        dc.min_runway_inliers
+                    ));
+                }
+            }
         }
         // Which side of the homography's horizon the scene is on: that of the inliers.
         let Some(first) = hm.inliers.iter().position(|&b| b) else {
