@@ -486,9 +486,17 @@ fn far_out_in_rain_pooled_matches_find_the_runway() {
         "without pooling found on {found_off} of {n} frames, with it on {found}"
     );
     // Without telemetry the frames pool unrotated (41 of 44 when written;
-    // 32 without pooling).
+    // 32 without pooling). Frames without telemetry times are a video only
+    // when their rate is given (else each is a still, nothing pooled).
     std::fs::remove_file(sc.join("telemetry.csv")).unwrap();
-    run_logged(&sc, &dir);
+    run_ok(
+        glidepath()
+            .arg("run")
+            .arg(&sc)
+            .arg("--out")
+            .arg(dir.join("results.csv"))
+            .args(["--fps", "5", "--quiet", "--threads", "1"]),
+    );
     let (_, found_blind, _) = bin_a(&records(dir.join("results.csv")));
     assert!(
         found_off + 5 <= found_blind,
