@@ -269,6 +269,9 @@ pub fn execute_with(
         Some(p) => Some(read_telemetry(p)?),
         None => inputs.telemetry.clone(),
     };
+    if let Some(fps) = args.fps.filter(|f| !(f.is_finite() && *f > 0.0)) {
+        bail!("--fps {fps}: the frame rate must be a positive number of frames per second");
+    }
     // Frames with no clock may be seconds apart or in any order: stills.
     let clocked = is_video || telemetry.is_some() || args.fps.is_some();
     let mut cfg = cfg;

@@ -305,4 +305,15 @@ fn image_frames_without_a_clock_are_stills_and_fps_makes_them_a_video() {
     .unwrap();
     let (config_video, _) = run("config-video.csv", &[]);
     assert_eq!(config_video, video);
+    // A frame rate that is none is refused, naming the flag.
+    let o = glidepath()
+        .arg("run")
+        .arg(&sc)
+        .arg("--out")
+        .arg(d.join("zero.csv"))
+        .args(["-q", "--fps", "0"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--fps 0"), "{}", stderr(&o));
 }

@@ -2279,6 +2279,8 @@ impl Monitor {
             return None;
         }
         let min_matches = self.cfg.detect.min_matches;
+        // `fit` takes the model from the config: a homography for these two
+        // tries only, the configured model back after them.
         let saved = std::mem::replace(&mut self.cfg.detect.model, FitModel::Homography);
         let mut fit = None;
         for (li, matches) in scored.iter().take(2) {
