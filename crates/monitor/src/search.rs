@@ -26,6 +26,7 @@ use image::imageops::{resize, FilterType};
 use image::GrayImage;
 use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
+use std::sync::Mutex;
 
 use crate::geometry::{iou, BBox};
 
@@ -123,6 +124,33 @@ pub(crate) struct Templates {
     /// (`factor`, `size`).
     levels: Vec<(u32, (usize, usize))>,
     list: Vec<Template>,
+    /// Kits of earlier searches, kept for the next: for a full-HD frame a
+    /// kit's buffers are a few hundred megabytes, and making them anew on
+    /// every frame cost a tenth of the search in page faults and zeroing.
+    spare: Mutex<Vec<Kit>>,
+}
+
+/// One transform and one set of buffers per pyramid level: what one thread
+/// needs to correlate templates. Nothing in it carries over from one
+/// correlation to the next but buffers that are written before they are read.
+type Kit = Vec<(Fft2, Scratch)>;
+
+/// A kit lent out of [`Templates::spare`], given back when dropped (up to
+/// `keep` kits are kept).
+struct Lease<'a> {
+    kit: Kit,
+    home: &'a Mutex<Vec<Kit>>,
+    keep: usize,
+}
+
+impl Drop for Lease<'_> {
+    fn drop(&mut self) {
+        if let Ok(mut spare) = self.home.lock() {
+            if spare.len() < self.keep {
+                spare.push(std::mem::take(&mut self.kit));
+            }
+        }
+    }
 }
 
 /// A reference as the search needs it: its grey image and runway box.
@@ -151,6 +179,27 @@ impl Templates {
             size,
             levels,
             list,
+            spare: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// A kit for levels of these `sizes`: a spare one when there is one that
+    /// fits, else a new one. Up to `keep` are kept when given back.
+    fn lease(&self, sizes: &[(usize, usize)], keep: usize) -> Lease<'_> {
+        let fits = |k: &Kit| {
+            k.len() == sizes.len() && k.iter().zip(sizes).all(|((f, _), s)| (f.w, f.h) == *s)
+        };
+        let spare = self.spare.lock().ok().and_then(|mut v| v.pop());
+        let kit = spare.filter(fits).unwrap_or_else(|| {
+            sizes
+                .iter()
+                .map(|&(w, h)| (Fft2::new(w, h), Scratch::new(w * h)))
+                .collect()
+        });
+        Lease {
+            kit,
+            home: &self.spare,
+            keep,
         }
     }
 
@@ -367,24 +416,15 @@ pub(crate) fn search(
         .iter()
         .map(|&(f, _)| Level::new(frame, f))
         .collect();
-    // One transform and one set of buffers per level, per thread.
-    let kit = || -> Vec<(Fft2, Scratch)> {
-        let new = |l: &Level| {
-            (
-                Fft2::new(l.size.0, l.size.1),
-                Scratch::new(l.size.0 * l.size.1),
-            )
-        };
-        levels.iter().map(new).collect()
-    };
-    let one = |kit: &mut Vec<(Fft2, Scratch)>, &(a, b): &(usize, Option<usize>)| {
+    let sizes: Vec<(usize, usize)> = levels.iter().map(|l| l.size).collect();
+    let one = |kit: &mut Lease<'_>, &(a, b): &(usize, Option<usize>)| {
         let ts: Vec<&Template> = [Some(a), b]
             .into_iter()
             .flatten()
             .filter_map(|i| templates.list.get(i))
             .collect();
         let level = ts.first().map_or(0, |t| t.level);
-        match (kit.get_mut(level), levels.get(level)) {
+        match (kit.kit.get_mut(level), levels.get(level)) {
             (Some((fft, scratch)), Some(l)) => correlate(fft, &l.spectra, &ts, l.size, scratch),
             _ => vec![None; ts.len()],
         }
@@ -392,13 +432,14 @@ pub(crate) fn search(
     let jobs = pairs(&templates.list);
     let peaks: Vec<Option<Peak>> = match pool {
         Some(pool) => pool.install(|| {
+            let keep = rayon::current_num_threads();
             jobs.par_iter()
-                .map_init(kit, |k, j| one(k, j))
+                .map_init(|| templates.lease(&sizes, keep), |k, j| one(k, j))
                 .flatten_iter()
                 .collect()
         }),
         None => {
-            let mut k = kit();
+            let mut k = templates.lease(&sizes, 1);
             jobs.iter().flat_map(|j| one(&mut k, j)).collect()
         }
     };
@@ -473,7 +514,14 @@ struct Scratch {
     spec: Vec<Vec<Complex32>>,
     /// F ⋆ T, F ⋆ M and F² ⋆ M of the first template, then of the second.
     out: Vec<Vec<f32>>,
-    scores: Vec<f32>,
+    scores: Scores,
+}
+
+/// Every placement's score of one template, and each row's maximum.
+#[derive(Default)]
+struct Scores {
+    all: Vec<f32>,
+    row_max: Vec<f32>,
 }
 
 impl Scratch {
@@ -484,7 +532,7 @@ impl Scratch {
             rows: 0,
             spec: vec![vec![zero; n]; 4],
             out: vec![vec![0.0; n]; 6],
-            scores: Vec::new(),
+            scores: Scores::default(),
         }
     }
 }
@@ -605,14 +653,17 @@ fn score(
     s2: &[f32],
     t: &Template,
     (sw, sh): (usize, usize),
-    scores: &mut Vec<f32>,
+    scores: &mut Scores,
 ) -> Option<Peak> {
     let (xs, ys) = (sw - t.width, sh - t.height);
     let cols = xs + 1;
-    // Every score is written below.
-    scores.resize(cols * (ys + 1), 0.0);
+    // Every score and every row's maximum is written below.
+    scores.all.resize(cols * (ys + 1), 0.0);
+    scores.row_max.resize(ys + 1, 0.0);
     let floor = MIN_FRAME_VARIANCE * t.count;
-    for (y, dst) in scores.chunks_mut(cols).enumerate() {
+    let mut scored = 0;
+    let rows = scores.all.chunks_mut(cols).zip(&mut scores.row_max);
+    for (y, (dst, top)) in rows.enumerate() {
         let row = y * sw..y * sw + cols;
         let cells = num[row.clone()].iter().zip(&s1[row.clone()]).zip(&s2[row]);
         for (d, ((&n, &a), &b)) in dst.iter_mut().zip(cells) {
@@ -622,31 +673,50 @@ fn score(
             let v = n / (t.energy * var).sqrt();
             *d = if var >= floor { v } else { f32::NEG_INFINITY };
         }
+        scored += dst.iter().filter(|v| v.is_finite()).count();
+        *top = row_max(dst);
     }
-    let scored = scores.iter().filter(|v| v.is_finite()).count();
-    let mut best: Option<((usize, usize), f32)> = None;
-    for (i, &v) in scores.iter().enumerate() {
-        if v.is_finite() && best.is_none_or(|b| v > b.1) {
-            best = Some(((i % cols, i / cols), v));
+    // The first placement, in raster order, of the highest score.
+    let top = row_max(&scores.row_max);
+    if !top.is_finite() {
+        return None;
+    }
+    let y = scores.row_max.iter().position(|&v| v == top)?;
+    let x = scores.all[y * cols..(y + 1) * cols]
+        .iter()
+        .position(|&v| v == top)?;
+    let elsewhere = peak_apart(scores, cols, (x, y), (t.width / 2, t.height / 2));
+    Some((top as f64, elsewhere as f64, (x, y), scored))
+}
+
+/// The largest of `v` (minus infinity when empty), eight lanes at a time so
+/// that it vectorises; the scores hold no NaN.
+fn row_max(v: &[f32]) -> f32 {
+    let mut lanes = [f32::NEG_INFINITY; 8];
+    let chunks = v.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (m, &x) in lanes.iter_mut().zip(c) {
+            *m = if x > *m { x } else { *m };
         }
     }
-    let (at, score) = best?;
-    let elsewhere = peak_apart(scores, cols, at, (t.width / 2, t.height / 2));
-    Some((score as f64, elsewhere as f64, at, scored))
+    rest.iter()
+        .chain(&lanes)
+        .fold(f32::NEG_INFINITY, |m, &x| if x > m { x } else { m })
 }
 
 /// The highest score (0 when none) among placements more than `half` away
-/// from `at` in x or in y.
-fn peak_apart(scores: &[f32], cols: usize, at: (usize, usize), half: (usize, usize)) -> f32 {
+/// from `at` in x or in y; rows that far off are read by their maximum.
+fn peak_apart(scores: &Scores, cols: usize, at: (usize, usize), half: (usize, usize)) -> f32 {
     let mut best = 0.0f32;
-    for (y, row) in scores.chunks(cols).enumerate() {
+    let rows = scores.all.chunks(cols).zip(&scores.row_max);
+    for (y, (row, &top)) in rows.enumerate() {
         if y.abs_diff(at.1) > half.1 {
-            best = row.iter().fold(best, |b, &v| b.max(v));
+            best = best.max(top);
         } else {
             let lo = at.0.saturating_sub(half.0);
             let hi = (at.0 + half.0 + 1).min(cols);
-            best = row[..lo].iter().fold(best, |b, &v| b.max(v));
-            best = row[hi..].iter().fold(best, |b, &v| b.max(v));
+            best = best.max(row_max(&row[..lo])).max(row_max(&row[hi..]));
         }
     }
     best
@@ -821,6 +891,78 @@ mod tests {
         let mut scratch = Scratch::new(256);
         let big = correlate(&mut fft, &small.spectra, &[a, b], small.size, &mut scratch);
         assert_eq!(big, vec![None, None]);
+    }
+
+    #[test]
+    fn kits_kept_from_an_earlier_frame_give_the_same_placements() {
+        let reference = patch(60, 40, 1);
+        let refs = [SearchReference {
+            image: &reference,
+            runway: [20.0, 12.0, 40.0, 28.0],
+        }];
+        let first = frame_with(&reference, (210, 95), 320, 240);
+        let second = frame_with(&reference, (40, 150), 320, 240);
+        let used = Templates::new(&refs, 320, 240);
+        let _ = search(&first, &used, None);
+        assert_eq!(used.spare.lock().map(|v| v.len()).ok(), Some(1));
+        let fresh = Templates::new(&refs, 320, 240);
+        assert_eq!(search(&second, &used, None), search(&second, &fresh, None));
+    }
+
+    #[test]
+    fn scores_peak_where_a_plain_scan_finds_the_first_maximum() {
+        let (sw, sh) = (37, 23);
+        let t = Template {
+            data: vec![0.0; 20],
+            mask: vec![1.0; 20],
+            width: 5,
+            height: 4,
+            energy: 3.0,
+            count: 12.0,
+            reference: 0,
+            scale: 1.0,
+            level: 0,
+            origin: [0.0, 0.0],
+            runway: [0.0; 4],
+        };
+        // Blocky values with ties, some placements without texture.
+        let noise = patch(sw as u32, sh as u32, 5);
+        let num: Vec<f32> = noise.as_raw().iter().map(|&v| (v / 16) as f32).collect();
+        let s1 = vec![1.0; sw * sh];
+        let s2: Vec<f32> = (0..sw * sh)
+            .map(|i| if i % 7 == 0 { 0.0 } else { 9.0 })
+            .collect();
+        let mut scores = Scores::default();
+        let (score, elsewhere, at, scored) =
+            super::score(&num, &s1, &s2, &t, (sw, sh), &mut scores).unwrap();
+        // The plain scan: first maximum in raster order, best more than half
+        // the template away.
+        let cols = sw - t.width + 1;
+        let value = |x: usize, y: usize| {
+            let i = y * sw + x;
+            let var = s2[i] - s1[i] * s1[i] / t.count;
+            (var >= MIN_FRAME_VARIANCE * t.count).then(|| num[i] / (t.energy * var).sqrt())
+        };
+        let cells: Vec<_> = (0..=sh - t.height)
+            .flat_map(|y| (0..cols).map(move |x| (x, y)))
+            .filter_map(|(x, y)| value(x, y).map(|v| ((x, y), v)))
+            .collect();
+        let mut best = cells[0];
+        for &c in &cells {
+            if c.1 > best.1 {
+                best = c;
+            }
+        }
+        let far = |(x, y): (usize, usize)| {
+            x.abs_diff(best.0 .0) > t.width / 2 || y.abs_diff(best.0 .1) > t.height / 2
+        };
+        let apart = cells
+            .iter()
+            .filter(|c| far(c.0))
+            .fold(0.0f32, |m, c| m.max(c.1));
+        assert_eq!((at, score as f32), best);
+        assert_eq!(elsewhere as f32, apart);
+        assert_eq!(scored, cells.len());
     }
 
     /// A placement of reference `reference` with these correlations, its box

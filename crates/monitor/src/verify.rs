@@ -354,17 +354,24 @@ fn kernel(sigma: f32) -> (Vec<f32>, isize) {
 
 /// Separable convolution with zero outside the image.
 fn separable(data: &[f32], w: usize, h: usize, k: &[f32], r: isize) -> Vec<f32> {
+    if w == 0 || h == 0 {
+        return Vec::new();
+    }
     let mut rows = vec![0.0f32; w * h];
-    for y in 0..h {
-        for x in 0..w {
-            let mut s = 0.0;
-            for (j, kv) in k.iter().enumerate() {
-                let xx = x as isize + j as isize - r;
-                if xx >= 0 && (xx as usize) < w {
-                    s += kv * data[y * w + xx as usize];
-                }
+    // Tap by tap over a whole row, so that the loop vectorises; each pixel
+    // still sums its taps in order, from zero, over the taps inside the row.
+    for (src, dst) in data.chunks(w).zip(rows.chunks_mut(w)) {
+        for (j, &kv) in k.iter().enumerate() {
+            let shift = j as isize - r;
+            let lo = (-shift).clamp(0, w as isize) as usize;
+            let hi = (w as isize - shift).clamp(0, w as isize) as usize;
+            if lo >= hi {
+                continue;
             }
-            rows[y * w + x] = s;
+            let from = (lo as isize + shift) as usize;
+            for (d, &v) in dst[lo..hi].iter_mut().zip(&src[from..]) {
+                *d += kv * v;
+            }
         }
     }
     let mut out = vec![0.0f32; w * h];

@@ -24,6 +24,8 @@ pub struct Fft2 {
     /// [`Fft2::forward_real_rows_t`]'s input, zero from row `patch_rows` on.
     patch: Vec<Complex32>,
     patch_rows: usize,
+    /// The transposed top rows of a patch ([`transpose_top`]).
+    top: Vec<Complex32>,
 }
 
 impl Fft2 {
@@ -51,6 +53,7 @@ impl Fft2 {
             pack: vec![Complex32::new(0.0, 0.0); w * h],
             patch: vec![Complex32::new(0.0, 0.0); w * h],
             patch_rows: 0,
+            top: Vec::new(),
         }
     }
 
@@ -169,7 +172,7 @@ impl Fft2 {
             self.patch_rows = rows;
             self.row_f
                 .process_with_scratch(&mut pack[..rows * w], &mut self.scratch);
-            transpose(&pack, &mut self.tbuf, w, h);
+            transpose_top(&pack, &mut self.tbuf, (w, h), rows, &mut self.top);
             self.col_f
                 .process_with_scratch(&mut self.tbuf, &mut self.scratch);
             let (lo, hi) = out.split_at_mut(k + 1);
@@ -298,6 +301,30 @@ fn transpose(src: &[Complex32], dst: &mut [Complex32], w: usize, h: usize) {
     transpose::transpose(&src[..w * h], &mut dst[..w * h], w, h);
 }
 
+/// [`transpose`] of a `src` that is zero from row `rows` on: only its top
+/// rows are transposed (through `top`), and the rest of `dst` is zeroed, which
+/// for a small patch is a fraction of the whole transpose's memory traffic.
+fn transpose_top(
+    src: &[Complex32],
+    dst: &mut [Complex32],
+    (w, h): (usize, usize),
+    rows: usize,
+    top: &mut Vec<Complex32>,
+) {
+    if rows * 2 >= h {
+        return transpose(src, dst, w, h);
+    }
+    if rows == 0 {
+        return dst[..w * h].fill(Complex32::new(0.0, 0.0));
+    }
+    top.resize(w * rows, Complex32::new(0.0, 0.0));
+    transpose::transpose(&src[..w * rows], &mut top[..], w, rows);
+    for (col, part) in dst[..w * h].chunks_mut(h).zip(top.chunks(rows)) {
+        col[..rows].copy_from_slice(&part[..rows]);
+        col[rows..].fill(Complex32::new(0.0, 0.0));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -325,6 +352,26 @@ mod tests {
             for i in 0..w * h {
                 assert!((back[k][i] - inp[k][i]).abs() < 1e-3);
             }
+        }
+    }
+
+    #[test]
+    fn the_top_rows_transposed_equal_the_whole_transpose() {
+        let (w, h) = (7, 9);
+        let mut top = Vec::new();
+        for rows in [0, 1, 3, 4, 5, 9] {
+            let src: Vec<Complex32> = (0..w * h)
+                .map(|i| match i / w < rows {
+                    true => Complex32::new(i as f32, -(i as f32) * 0.5),
+                    false => Complex32::new(0.0, 0.0),
+                })
+                .collect();
+            let mut whole = vec![Complex32::new(0.0, 0.0); w * h];
+            transpose(&src, &mut whole, w, h);
+            // A buffer full of an earlier result must come out the same.
+            let mut part = vec![Complex32::new(9.0, 9.0); w * h];
+            transpose_top(&src, &mut part, (w, h), rows, &mut top);
+            assert_eq!(part, whole, "{rows} rows");
         }
     }
 
