@@ -411,12 +411,16 @@ pub(crate) fn search(
     if !templates.fit(w, h) {
         return Vec::new();
     }
+    let sizes: Vec<(usize, usize)> = templates.levels.iter().map(|&(_, s)| s).collect();
+    let keep = pool.map_or(1, |p| p.current_num_threads());
+    // The frame's levels are transformed with the first kit's transforms.
+    let mut first = templates.lease(&sizes, keep);
     let levels: Vec<Level> = templates
         .levels
         .iter()
-        .map(|&(f, _)| Level::new(frame, f))
+        .zip(first.kit.iter_mut())
+        .map(|(&(f, _), (fft, _))| Level::new(frame, f, fft))
         .collect();
-    let sizes: Vec<(usize, usize)> = levels.iter().map(|l| l.size).collect();
     let one = |kit: &mut Lease<'_>, &(a, b): &(usize, Option<usize>)| {
         let ts: Vec<&Template> = [Some(a), b]
             .into_iter()
@@ -432,16 +436,13 @@ pub(crate) fn search(
     let jobs = pairs(&templates.list);
     let peaks: Vec<Option<Peak>> = match pool {
         Some(pool) => pool.install(|| {
-            let keep = rayon::current_num_threads();
+            drop(first);
             jobs.par_iter()
                 .map_init(|| templates.lease(&sizes, keep), |k, j| one(k, j))
                 .flatten_iter()
                 .collect()
         }),
-        None => {
-            let mut k = templates.lease(&sizes, 1);
-            jobs.iter().flat_map(|j| one(&mut k, j)).collect()
-        }
+        None => jobs.iter().flat_map(|j| one(&mut first, j)).collect(),
     };
     let mut best: Vec<Placement> = Vec::new();
     let mut placements = 0;
@@ -487,8 +488,9 @@ struct Level {
 }
 
 impl Level {
-    /// `frame` downscaled by `factor`, band-passed and transformed.
-    fn new(frame: &image::RgbImage, factor: u32) -> Level {
+    /// `frame` downscaled by `factor`, band-passed and transformed (by
+    /// `fft` when it has the level's size).
+    fn new(frame: &image::RgbImage, factor: u32, fft: &mut Fft2) -> Level {
         let (w, h) = frame.dimensions();
         let grey = gray_crop(frame, 0, 0, w, h, factor);
         let (sw, sh) = (grey.width() as usize, grey.height() as usize);
@@ -496,7 +498,12 @@ impl Level {
         let squared: Vec<f32> = band.iter().map(|v| v * v).collect();
         let zero = Complex32::new(0.0, 0.0);
         let mut spectra = vec![vec![zero; sw * sh]; 2];
-        Fft2::new(sw, sh).forward_real_rows_t(&[band, squared], &mut spectra, sh);
+        let mut own = None;
+        let fft = match (fft.w, fft.h) == (sw, sh) {
+            true => fft,
+            false => own.insert(Fft2::new(sw, sh)),
+        };
+        fft.forward_real_rows_t(&[band, squared], &mut spectra, sh);
         Level {
             size: (sw, sh),
             spectra,
@@ -512,8 +519,9 @@ struct Scratch {
     rows: usize,
     /// The spectra of two templates and their masks: T₀, M₀, T₁, M₁.
     spec: Vec<Vec<Complex32>>,
-    /// F ⋆ T, F ⋆ M and F² ⋆ M of the first template, then of the second.
-    out: Vec<Vec<f32>>,
+    /// F ⋆ T + i·F ⋆ M of the first template and of the second, and
+    /// F² ⋆ M₀ + i·F² ⋆ M₁, unnormalised.
+    out: Vec<Vec<Complex32>>,
     scores: Scores,
 }
 
@@ -531,7 +539,7 @@ impl Scratch {
             pair: vec![vec![0.0; n]; 2],
             rows: 0,
             spec: vec![vec![zero; n]; 4],
-            out: vec![vec![0.0; n]; 6],
+            out: vec![vec![zero; n]; 3],
             scores: Scores::default(),
         }
     }
@@ -589,7 +597,7 @@ fn correlate(
         fft.forward_real_rows_t(&s.pair, &mut s.spec[2 * k..2 * k + 2], t.height);
     }
     let (specs, out) = (&s.spec, &mut s.out);
-    let [num0, s10, s20, num1, s11, s21] = &mut out[..] else {
+    let [own0, own1, squares] = &mut out[..] else {
         return Vec::new();
     };
     // F·conj(T) + i·F·conj(M) of template k.
@@ -620,18 +628,18 @@ fn correlate(
     if fits.is_empty() {
         return vec![None; ts.len()];
     }
-    fft.inverse_t_with(both(0), num0, Some(s10));
+    fft.inverse_t_raw_with(both(0), own0);
     if two {
-        fft.inverse_t_with(both(1), num1, Some(s11));
-        fft.inverse_t_with(squared(true), s20, Some(s21));
-    } else {
-        fft.inverse_t_with(squared(false), s20, None);
+        fft.inverse_t_raw_with(both(1), own1);
     }
-    let sums = [(&*num0, &*s10, &*s20), (&*num1, &*s11, &*s21)];
-    let mut peaks = fits
-        .iter()
-        .zip(sums)
-        .map(|(t, (num, s1, s2))| score(num, s1, s2, t, (sw, sh), &mut s.scores));
+    fft.inverse_t_raw_with(squared(two), squares);
+    // The transforms are left unnormalised; the scores scale as they read.
+    let norm = 1.0 / (sw * sh) as f32;
+    let size = (sw, sh);
+    let mut peaks = fits.iter().enumerate().map(|(k, t)| match k {
+        0 => score::<false>(own0, squares, norm, t, size, &mut s.scores),
+        _ => score::<true>(own1, squares, norm, t, size, &mut s.scores),
+    });
     // Back in the order given, None for a template too large for the level.
     ts.iter()
         .map(|t| {
@@ -645,12 +653,13 @@ fn correlate(
 }
 
 /// Template `t`'s normalised correlation at every placement on a level of
-/// `(sw, sh)` from F ⋆ T (`num`), F ⋆ M (`s1`) and F² ⋆ M (`s2`): its peak,
+/// `(sw, sh)`, from F ⋆ T + i·F ⋆ M (`own`) and F² ⋆ M in the real part of
+/// `squares` (the imaginary part when `IM`), each times `norm`: its peak,
 /// None when no placement has the texture to be scored.
-fn score(
-    num: &[f32],
-    s1: &[f32],
-    s2: &[f32],
+fn score<const IM: bool>(
+    own: &[Complex32],
+    squares: &[Complex32],
+    norm: f32,
     t: &Template,
     (sw, sh): (usize, usize),
     scores: &mut Scores,
@@ -665,8 +674,10 @@ fn score(
     let rows = scores.all.chunks_mut(cols).zip(&mut scores.row_max);
     for (y, (dst, top)) in rows.enumerate() {
         let row = y * sw..y * sw + cols;
-        let cells = num[row.clone()].iter().zip(&s1[row.clone()]).zip(&s2[row]);
-        for (d, ((&n, &a), &b)) in dst.iter_mut().zip(cells) {
+        let cells = own[row.clone()].iter().zip(&squares[row]);
+        for (d, (z, q)) in dst.iter_mut().zip(cells) {
+            let (n, a) = (z.re * norm, z.im * norm);
+            let b = if IM { q.im } else { q.re } * norm;
             let var = b - a * a / t.count;
             // Unscored placements are at minus infinity (a select, so that
             // the loop vectorises).
@@ -870,7 +881,8 @@ mod tests {
         let (a, b) = (&templates.list[0], &templates.list[1]);
         assert_eq!(a.level, b.level);
         assert_eq!(pairs(&templates.list)[0], (0, Some(1)));
-        let level = Level::new(&frame, templates.levels[a.level].0);
+        let mut fft = Fft2::new(1, 1);
+        let level = Level::new(&frame, templates.levels[a.level].0, &mut fft);
         let mut fft = Fft2::new(level.size.0, level.size.1);
         let mut scratch = Scratch::new(level.size.0 * level.size.1);
         let mut run =
@@ -886,7 +898,7 @@ mod tests {
             assert_eq!((t.2, t.3), (o.2, o.3));
         }
         // A template larger than the level gives None in its place.
-        let small = Level::new(&RgbImage::new(16, 16), 1);
+        let small = Level::new(&RgbImage::new(16, 16), 1, &mut fft);
         let mut fft = Fft2::new(16, 16);
         let mut scratch = Scratch::new(256);
         let big = correlate(&mut fft, &small.spectra, &[a, b], small.size, &mut scratch);
@@ -932,9 +944,15 @@ mod tests {
         let s2: Vec<f32> = (0..sw * sh)
             .map(|i| if i % 7 == 0 { 0.0 } else { 9.0 })
             .collect();
+        let own: Vec<Complex32> = num
+            .iter()
+            .zip(&s1)
+            .map(|(&n, &a)| Complex32::new(n, a))
+            .collect();
+        let squares: Vec<Complex32> = s2.iter().map(|&b| Complex32::new(-1.0, b)).collect();
         let mut scores = Scores::default();
         let (score, elsewhere, at, scored) =
-            super::score(&num, &s1, &s2, &t, (sw, sh), &mut scores).unwrap();
+            super::score::<true>(&own, &squares, 1.0, &t, (sw, sh), &mut scores).unwrap();
         // The plain scan: first maximum in raster order, best more than half
         // the template away.
         let cols = sw - t.width + 1;

@@ -226,6 +226,26 @@ impl Fft2 {
         }
     }
 
+    /// [`Fft2::inverse_t_with`] without its last pass: the inverse
+    /// transform of the spectrum `fill` writes, not normalised (N = `w * h`
+    /// times the signal), left complex and row-major in `out`. A caller that
+    /// reads the result once can scale it as it reads and save a pass over
+    /// memory.
+    pub fn inverse_t_raw_with(
+        &mut self,
+        fill: impl FnOnce(&mut [Complex32]),
+        out: &mut [Complex32],
+    ) {
+        let (w, h) = (self.w, self.h);
+        let n = self.len();
+        fill(&mut self.pack[..n]);
+        self.col_i
+            .process_with_scratch(&mut self.pack, &mut self.scratch);
+        transpose(&self.pack, &mut out[..n], h, w);
+        self.row_i
+            .process_with_scratch(&mut out[..n], &mut self.scratch);
+    }
+
     /// The inverse transform of one spectrum in the transposed layout of
     /// [`Fft2::forward_real_rows_t`] that `fill` writes (all `w * h` bins),
     /// normalised by 1/N: its real part into `re` and, when given, its
@@ -436,6 +456,20 @@ mod tests {
             for i in 0..w * h {
                 assert!((back[k][i] - inp[k][i]).abs() < 1e-3);
             }
+        }
+        // The raw inverse is the same, times N and left complex: the real
+        // part of A + iB is a, its imaginary part b.
+        let mut raw = vec![zero; w * h];
+        let pack = |p: &mut [Complex32]| {
+            for ((p, a), b) in p.iter_mut().zip(&t[0]).zip(&t[1]) {
+                *p = Complex32::new(a.re - b.im, a.im + b.re);
+            }
+        };
+        f.inverse_t_raw_with(pack, &mut raw);
+        let n = (w * h) as f32;
+        for (i, z) in raw.iter().enumerate() {
+            assert_eq!(z.re * (1.0 / n), back[0][i]);
+            assert_eq!(z.im * (1.0 / n), back[1][i]);
         }
     }
 }
