@@ -346,11 +346,14 @@ fn print_summary(summary: &glidepath_link::live::LiveSummary) {
         summary.statustexts_sent
     );
     eprintln!(
-        "live: telemetry used {}, out of order {}, invalid {}, other systems {}, undecodable {}",
+        "live: telemetry used {}, out of order {}, stale {}, implausible {}, invalid {}, other systems {}, reboots {}, undecodable {}",
         summary.telemetry_accepted,
         summary.telemetry_out_of_order,
+        summary.telemetry_stale,
+        summary.telemetry_implausible,
         summary.telemetry_invalid,
         summary.telemetry_other_system,
+        summary.telemetry_reboots,
         summary.bad_packets
     );
     if let Some(s) = &summary.stream {

@@ -135,6 +135,13 @@ pub struct LiveSummary {
     pub telemetry_invalid: u64,
     /// Messages from other systems.
     pub telemetry_other_system: u64,
+    /// Stamped messages already stale on arrival, or dated before a reboot
+    /// that cannot have happened.
+    pub telemetry_stale: u64,
+    /// Positions that moved faster than an aircraft can.
+    pub telemetry_implausible: u64,
+    /// Autopilot reboots seen.
+    pub telemetry_reboots: u64,
     /// Packets or frames that could not be decoded at all.
     pub bad_packets: u64,
     /// STATUSTEXT messages sent.
@@ -663,6 +670,9 @@ pub fn run_live_with(
     summary.telemetry_out_of_order = c.out_of_order;
     summary.telemetry_invalid = c.invalid;
     summary.telemetry_other_system = c.other_system;
+    summary.telemetry_stale = c.stale;
+    summary.telemetry_implausible = c.implausible;
+    summary.telemetry_reboots = c.reboots;
     summary.bad_packets = g.bad;
     summary.statustexts_sent = g.statustexts;
     let n = latencies.len().max(1) as f64;

@@ -11,9 +11,20 @@
 //!   (or the one given in [`TelemetryConfig::target_system`]); messages from
 //!   other systems (ground stations, other vehicles) are counted and ignored.
 //! - GLOBAL_POSITION_INT and ATTITUDE carry the autopilot's boot time; one that
-//!   is older than the last accepted is out of order and dropped (a jump back of
-//!   more than 10 s is a reboot and accepted). Receive times that go backwards
-//!   are dropped too.
+//!   is older than the last accepted is out of order and dropped. Receive times
+//!   that go backwards are dropped too.
+//! - Ages are the receiver's: a stamped message is dated by its boot time plus
+//!   the smallest receive-minus-boot offset seen (the fastest delivery), so a
+//!   message that arrives late is as old as it is, and one already older than
+//!   [`TelemetryConfig::stale_after_s`] when it arrives is dropped as stale.
+//! - A jump back of more than 10 s in boot time is a reboot only when the new
+//!   boot time fits in the silence before it: an autopilot that rebooted cannot
+//!   have been up longer than it has been unheard. Then the state learnt before
+//!   the reboot is forgotten. Any other jump back (old messages replayed, a
+//!   buffer flushed) is stale and dropped.
+//! - A position that moved faster than [`MAX_SPEED_MPS`] across the ground or
+//!   [`MAX_CLIMB_MPS`] up or down since the last fresh one is implausible and
+//!   dropped (X-Plane's too); against a stale one nothing is measured.
 //! - Invalid values (latitude outside ±90°, the 0,0 "no fix" position, NaN
 //!   angles) are counted and dropped.
 //! - A sample is only given while position and attitude are both younger than
@@ -148,6 +159,13 @@ pub struct Counters {
     pub invalid: u64,
     /// Telemetry before the autopilot's first heartbeat.
     pub before_heartbeat: u64,
+    /// Stamped messages already stale when they arrived, or dated before a
+    /// reboot that cannot have happened.
+    pub stale: u64,
+    /// Positions that moved faster than an aircraft can.
+    pub implausible: u64,
+    /// Autopilot reboots seen.
+    pub reboots: u64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -179,6 +197,39 @@ struct Speed {
 
 /// A jump back in boot time larger than this is a reboot, not reordering.
 const REBOOT_JUMP_MS: u32 = 10_000;
+/// A rebooted autopilot's boot time may exceed the silence before it by this
+/// much (the receiver's and the autopilot's clocks, delivery), seconds.
+const REBOOT_SLACK_S: f64 = 1.0;
+/// How fast the fastest-delivery offset may creep up, seconds per second: the
+/// autopilot's crystal against the receiver's (1000 ppm is far beyond either).
+const CLOCK_DRIFT: f64 = 1e-3;
+/// Fastest plausible ground speed (Mach 1.2 at sea level), m/s.
+pub const MAX_SPEED_MPS: f64 = 400.0;
+/// Fastest plausible climb or descent, m/s.
+pub const MAX_CLIMB_MPS: f64 = 150.0;
+/// What a fix may jump besides (GNSS noise and re-acquisition), metres.
+const JUMP_SLACK_M: f64 = 50.0;
+
+/// The autopilot's boot clock against the receiver's.
+#[derive(Debug, Clone, Copy)]
+struct BootClock {
+    /// Receive time minus boot time, the smallest seen (let creep up by
+    /// [`CLOCK_DRIFT`]), seconds.
+    offset_s: f64,
+    /// The latest boot time seen, and when it was received.
+    last_ms: u32,
+    last_rx_t: f64,
+}
+
+/// What the boot clock makes of a stamped message.
+enum Stamp {
+    /// Dated on the receiver's clock, seconds.
+    At(f64),
+    /// The first message after a reboot, dated at its receipt.
+    Rebooted(f64),
+    /// Too old to use.
+    Stale,
+}
 /// Track is only meaningful above this ground speed, m/s.
 const MIN_TRACK_SPEED: f64 = 2.0;
 
@@ -200,6 +251,7 @@ pub struct TelemetryState {
     was_landing: bool,
     counters: Counters,
     events: Vec<String>,
+    boot: Option<BootClock>,
 }
 
 fn wrap360(deg: f64) -> f64 {
@@ -235,6 +287,7 @@ impl TelemetryState {
             was_landing: false,
             counters: Counters::default(),
             events: Vec::new(),
+            boot: None,
         }
     }
 
@@ -279,6 +332,85 @@ impl TelemetryState {
         }
         self.last_rx_t = Some(t);
         true
+    }
+
+    /// Dates a message stamped `boot_ms` received at `t` (see the module's
+    /// rules): on the receiver's clock, after a reboot, or stale.
+    fn stamp(&mut self, boot_ms: u32, t: f64) -> Stamp {
+        let boot_s = f64::from(boot_ms) / 1000.0;
+        let Some(c) = self.boot.as_mut() else {
+            self.boot = Some(BootClock {
+                offset_s: t - boot_s,
+                last_ms: boot_ms,
+                last_rx_t: t,
+            });
+            return Stamp::At(t);
+        };
+        if boot_ms < c.last_ms && c.last_ms - boot_ms > REBOOT_JUMP_MS {
+            let unheard = t - c.last_rx_t;
+            if boot_s > unheard + REBOOT_SLACK_S {
+                self.counters.stale += 1;
+                if self.counters.stale == 1 {
+                    self.events.push(format!(
+                        "boot time went back {:.1} s to {boot_s:.1} s, but the autopilot was heard {unheard:.1} s ago: \
+                         not a reboot; such messages are dropped as stale",
+                        f64::from(c.last_ms - boot_ms) / 1000.0
+                    ));
+                }
+                return Stamp::Stale;
+            }
+            self.boot = Some(BootClock {
+                offset_s: t - boot_s,
+                last_ms: boot_ms,
+                last_rx_t: t,
+            });
+            return Stamp::Rebooted(t);
+        }
+        let dt = (t - c.last_rx_t).max(0.0);
+        c.offset_s = (c.offset_s + CLOCK_DRIFT * dt).min(t - boot_s);
+        if boot_ms >= c.last_ms {
+            c.last_ms = boot_ms;
+            c.last_rx_t = t;
+        }
+        let sent = boot_s + c.offset_s;
+        if t - sent > self.cfg.stale_after_s {
+            self.counters.stale += 1;
+            return Stamp::Stale;
+        }
+        Stamp::At(sent)
+    }
+
+    /// After a reboot: what was learnt before it is forgotten.
+    fn forget_before_reboot(&mut self) {
+        self.counters.reboots += 1;
+        self.pos = None;
+        self.att = None;
+        self.speed = None;
+        self.events
+            .push("the autopilot rebooted: position and attitude learnt again".into());
+    }
+
+    /// Whether a fix at (`lat`, `lon`, `alt`) dated `t` is reachable from the
+    /// last fresh position; counted when not.
+    fn reachable(&mut self, lat: f64, lon: f64, alt: f64, t: f64) -> bool {
+        let Some(p) = self.pos.filter(|p| t - p.t <= self.cfg.stale_after_s) else {
+            return true;
+        };
+        let dt = (t - p.t).max(0.0);
+        let ground = glidepath_geo::haversine_m(p.lat, p.lon, lat, lon);
+        let ok = ground <= MAX_SPEED_MPS * dt + JUMP_SLACK_M
+            && (alt - p.alt).abs() <= MAX_CLIMB_MPS * dt + JUMP_SLACK_M;
+        if !ok {
+            self.counters.implausible += 1;
+            if self.counters.implausible == 1 {
+                self.events.push(format!(
+                    "position moved {ground:.0} m and {:.0} m up or down in {dt:.2} s: \
+                     implausible, dropped (counted from here on)",
+                    alt - p.alt
+                ));
+            }
+        }
+        ok
     }
 
     fn refresh_landing(&mut self) {
@@ -369,14 +501,26 @@ impl TelemetryState {
                         return out;
                     }
                 }
+                let sent = match self.stamp(d.time_boot_ms, t) {
+                    Stamp::At(sent) => sent,
+                    Stamp::Rebooted(sent) => {
+                        self.forget_before_reboot();
+                        sent
+                    }
+                    Stamp::Stale => return out,
+                };
+                let alt = f64::from(d.alt) / 1000.0;
+                if !self.reachable(lat, lon, alt, sent) {
+                    return out;
+                }
                 let vn = f64::from(d.vx) / 100.0;
                 let ve = f64::from(d.vy) / 100.0;
                 self.pos = Some(Position {
-                    t,
+                    t: sent,
                     boot_ms: Some(d.time_boot_ms),
                     lat,
                     lon,
-                    alt: f64::from(d.alt) / 1000.0,
+                    alt,
                     vel: Some((vn, ve)),
                 });
                 self.counters.accepted += 1;
@@ -404,8 +548,16 @@ impl TelemetryState {
                         return out;
                     }
                 }
+                let sent = match self.stamp(d.time_boot_ms, t) {
+                    Stamp::At(sent) => sent,
+                    Stamp::Rebooted(sent) => {
+                        self.forget_before_reboot();
+                        sent
+                    }
+                    Stamp::Stale => return out,
+                };
                 self.att = Some(Attitude {
-                    t,
+                    t: sent,
                     boot_ms: Some(d.time_boot_ms),
                     roll,
                     pitch,
@@ -487,17 +639,33 @@ impl TelemetryState {
         }
         let mut used = false;
         if let (Some(lat), Some(lon), Some(alt)) = (d.lat_deg, d.lon_deg, d.alt_m) {
-            self.pos = Some(Position {
-                t,
-                boot_ms: None,
-                lat,
-                lon,
-                alt,
-                vel: None,
-            });
-            used = true;
+            // X-Plane sends 0, 0 before a flight is loaded: no fix.
+            let fix = (-90.0..=90.0).contains(&lat)
+                && (-180.0..=180.0).contains(&lon)
+                && alt.is_finite()
+                && !(lat == 0.0 && lon == 0.0);
+            if !fix {
+                self.counters.invalid += 1;
+                return;
+            }
+            if self.reachable(lat, lon, alt, t) {
+                self.pos = Some(Position {
+                    t,
+                    boot_ms: None,
+                    lat,
+                    lon,
+                    alt,
+                    vel: None,
+                });
+                used = true;
+            }
         }
-        if let (Some(roll), Some(pitch), Some(heading)) = (d.roll_deg, d.pitch_deg, d.heading_deg) {
+        let angles = (d.roll_deg, d.pitch_deg, d.heading_deg);
+        if let (Some(roll), Some(pitch), Some(heading)) = angles {
+            if !(roll.is_finite() && pitch.is_finite() && heading.is_finite()) {
+                self.counters.invalid += 1;
+                return;
+            }
             self.att = Some(Attitude {
                 t,
                 boot_ms: None,
@@ -507,7 +675,7 @@ impl TelemetryState {
             });
             used = true;
         }
-        if let Some(gs) = d.ground_speed_mps {
+        if let Some(gs) = d.ground_speed_mps.filter(|g| g.is_finite() && *g >= 0.0) {
             self.speed = Some(Speed {
                 t,
                 ground_speed: gs,
@@ -768,9 +936,130 @@ mod tests {
         let smp = s.sample(0.5).1.unwrap();
         assert!((smp.lat_deg - 51.0).abs() < 1e-6, "kept the in-order fix");
         assert!((smp.heading_deg - 10.0).abs() < 1e-3);
-        // A reboot (boot time far back) is accepted.
-        s.ingest(&ap(), &gpi(100, 51.1, -1.0), 0.6);
-        assert!((s.sample(0.6).1.unwrap().lat_deg - 51.1).abs() < 1e-6);
+        // A reboot (boot time far back, and no longer than the silence
+        // before it) is accepted, and what came before is forgotten.
+        s.ingest(&ap(), &gpi(100, 51.0001, -1.0), 0.6);
+        assert_eq!(s.counters().reboots, 1);
+        assert_eq!(s.sample(0.6).0, Health::NoData, "attitude learnt again");
+        s.ingest(&ap(), &att(150, 5.0), 0.65);
+        assert!((s.sample(0.65).1.unwrap().lat_deg - 51.0001).abs() < 1e-6);
+    }
+
+    /// Position and attitude every 0.1 s from boot time `boot0_ms` on,
+    /// received at `t0` on.
+    fn stream(s: &mut TelemetryState, boot0_ms: u32, t0: f64, n: u32) {
+        for k in 0..n {
+            let (ms, t) = (boot0_ms + 100 * k, t0 + 0.1 * f64::from(k));
+            s.ingest(&ap(), &gpi(ms, 51.0, -1.0), t);
+            s.ingest(&ap(), &att(ms, 10.0), t);
+        }
+    }
+
+    #[test]
+    fn old_messages_replayed_after_a_jump_back_are_stale_not_a_reboot() {
+        let mut s = TelemetryState::new(TelemetryConfig::default());
+        s.ingest(&ap(), &hb(), 0.0);
+        stream(&mut s, 100_000, 100.0, 20);
+        assert_eq!(s.sample(101.9).0, Health::Ok);
+        // The same messages, 15 s older by their boot time, arrive now and
+        // go on arriving: an autopilot heard 0.1 s ago cannot be 85 s up.
+        stream(&mut s, 85_000, 102.0, 30);
+        let c = s.counters();
+        assert_eq!((c.reboots, c.stale), (0, 60), "{c:?}");
+        assert!(s.drain_events().iter().any(|e| e.contains("not a reboot")));
+        // So the real ones age, and the state goes stale: no sample.
+        assert!(matches!(s.sample(104.9), (Health::Stale { .. }, None)));
+    }
+
+    #[test]
+    fn messages_that_arrive_late_are_as_old_as_they_are() {
+        let mut s = TelemetryState::new(TelemetryConfig::default());
+        s.ingest(&ap(), &hb(), 0.0);
+        stream(&mut s, 1_000, 10.0, 20);
+        // Stamped 0.1 s after the last, delivered 0.3 s late: 0.3 s old.
+        s.ingest(&ap(), &gpi(3_000, 51.0, -1.0), 12.3);
+        s.ingest(&ap(), &att(3_000, 10.0), 12.3);
+        match s.sample(12.3).1 {
+            Some(smp) => assert!((smp.time_s - 12.0).abs() < 0.02, "{smp:?}"),
+            None => panic!("a 0.3 s old sample is fresh"),
+        }
+        // Stamped 0.1 s later, delivered 5 s late: stale on arrival.
+        s.ingest(&ap(), &gpi(3_100, 51.0, -1.0), 17.1);
+        assert_eq!(s.counters().stale, 1);
+        assert!(s.sample(17.1).1.is_none());
+    }
+
+    #[test]
+    fn positions_faster_than_an_aircraft_are_dropped() {
+        let mut s = TelemetryState::new(TelemetryConfig::default());
+        s.ingest(&ap(), &hb(), 0.0);
+        stream(&mut s, 1_000, 10.0, 5);
+        // +10 km of altitude in 0.1 s.
+        let high = |ms: u32| {
+            MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+                time_boot_ms: ms,
+                lat: 510_000_000,
+                lon: -10_000_000,
+                alt: 10_120_000,
+                ..Default::default()
+            })
+        };
+        s.ingest(&ap(), &high(1_500), 10.5);
+        // 2 km sideways in 0.1 s.
+        s.ingest(&ap(), &gpi(1_600, 51.02, -1.0), 10.6);
+        assert_eq!(s.counters().implausible, 2);
+        let smp = s.sample(10.6).1.unwrap();
+        assert!((smp.alt_m - 120.0).abs() < 1e-9 && (smp.lat_deg - 51.0).abs() < 1e-9);
+        // Against a position that is stale nothing is measured.
+        s.ingest(&ap(), &high(4_000), 13.0);
+        s.ingest(&ap(), &att(4_000, 10.0), 13.0);
+        assert!((s.sample(13.0).1.unwrap().alt_m - 10_120.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn xplane_without_a_fix_or_with_nan_is_dropped() {
+        let mut s = TelemetryState::new(TelemetryConfig {
+            activation: Activation::Always,
+            ..Default::default()
+        });
+        let data = XPlaneData {
+            pitch_deg: Some(-3.0),
+            roll_deg: Some(1.0),
+            heading_deg: Some(90.0),
+            lat_deg: Some(0.0),
+            lon_deg: Some(0.0),
+            alt_m: Some(300.0),
+            ground_speed_mps: Some(30.0),
+            track_deg: Some(90.0),
+        };
+        s.ingest_xplane(&data, 1.0);
+        let nan = XPlaneData {
+            lat_deg: Some(50.0),
+            lon_deg: Some(8.0),
+            roll_deg: Some(f64::NAN),
+            ..data
+        };
+        s.ingest_xplane(&nan, 1.1);
+        assert_eq!(s.counters().invalid, 2);
+        assert!(s.sample(1.1).1.is_none());
+        // Far from a fresh one: implausible.
+        s.ingest_xplane(
+            &XPlaneData {
+                roll_deg: Some(1.0),
+                ..nan
+            },
+            1.2,
+        );
+        assert!(s.sample(1.2).1.is_some());
+        s.ingest_xplane(
+            &XPlaneData {
+                roll_deg: Some(1.0),
+                lat_deg: Some(51.0),
+                ..nan
+            },
+            1.3,
+        );
+        assert_eq!(s.counters().implausible, 1);
     }
 
     #[test]
@@ -852,8 +1141,10 @@ mod tests {
         s.ingest(&ap(), &gpi(100, 51.02, -1.0), 0.0); // ~2.2 km
         s.ingest(&ap(), &att(100, 0.0), 0.0);
         assert!(!s.sample(0.0).1.unwrap().landing_active);
-        s.ingest(&ap(), &gpi(200, 51.005, -1.0), 0.1); // ~560 m
-        assert!(s.sample(0.1).1.unwrap().landing_active);
+        // ~560 m, 20 s later.
+        s.ingest(&ap(), &gpi(20_100, 51.005, -1.0), 20.0);
+        s.ingest(&ap(), &att(20_100, 0.0), 20.0);
+        assert!(s.sample(20.0).1.unwrap().landing_active);
     }
 
     #[test]
