@@ -314,7 +314,8 @@ pub fn execute_with(
     }
 
     // Frames.
-    let fps = args.fps.filter(|f| *f > 0.0).unwrap_or(30.0);
+    // A given --fps is a positive rate (checked above).
+    let fps = args.fps.unwrap_or(30.0);
     let (total, frames): (Option<u64>, Box<dyn Iterator<Item = FrameItem>>) = match frames_src {
         FrameSource::Images(paths) => {
             let n = paths.len() as u64;

@@ -273,8 +273,8 @@ fn image_frames_without_a_clock_are_stills_and_fps_makes_them_a_video() {
             }
         }
     }
-    let run = |out: &str, extra: &[&str]| {
-        let o = glidepath()
+    let invoke = |out: &str, extra: &[&str]| {
+        glidepath()
             .arg("run")
             .arg(&sc)
             .arg("--out")
@@ -283,7 +283,10 @@ fn image_frames_without_a_clock_are_stills_and_fps_makes_them_a_video() {
             .arg(d.join("no-cache.toml"))
             .args(extra)
             .output()
-            .unwrap();
+            .unwrap()
+    };
+    let run = |out: &str, extra: &[&str]| {
+        let o = invoke(out, extra);
         assert!(o.status.success(), "{}", stderr(&o));
         (sources(&d.join(out)), stderr(&o))
     };
@@ -306,14 +309,7 @@ fn image_frames_without_a_clock_are_stills_and_fps_makes_them_a_video() {
     let (config_video, _) = run("config-video.csv", &[]);
     assert_eq!(config_video, video);
     // A frame rate that is none is refused, naming the flag.
-    let o = glidepath()
-        .arg("run")
-        .arg(&sc)
-        .arg("--out")
-        .arg(d.join("zero.csv"))
-        .args(["-q", "--fps", "0"])
-        .output()
-        .unwrap();
+    let o = invoke("zero.csv", &["--fps", "0"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("--fps 0"), "{}", stderr(&o));
 }

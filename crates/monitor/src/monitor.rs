@@ -1804,8 +1804,13 @@ impl Monitor {
                 }
             }
             let b = best.bbox;
+            let closer = if self.cfg.detect.zoom {
+                ", none fits closer"
+            } else {
+                ""
+            };
             return Err(format!(
-                "best: reference {} at [{:.0}, {:.0}, {:.0}, {:.0}], correlation {:.2}, {:.2} elsewhere; none stands out, none fits closer",
+                "best: reference {} at [{:.0}, {:.0}, {:.0}, {:.0}], correlation {:.2}, {:.2} elsewhere; none stands out{closer}",
                 self.lib.references[best.reference].index, b[0], b[1], b[2], b[3], best.score, best.elsewhere
             ));
         };

@@ -767,14 +767,19 @@ mod tests {
         })
     }
 
+    /// The 60×40 test reference with its runway box.
+    fn pasted(reference: &GrayImage) -> SearchReference<'_> {
+        SearchReference {
+            image: reference,
+            runway: [20.0, 12.0, 40.0, 28.0],
+        }
+    }
+
     #[test]
     fn a_reference_pasted_into_a_frame_is_found_where_it_was_put() {
         let reference = patch(60, 40, 1);
         let frame = frame_with(&reference, (210, 95), 320, 240);
-        let refs = [SearchReference {
-            image: &reference,
-            runway: [20.0, 12.0, 40.0, 28.0],
-        }];
+        let refs = [pasted(&reference)];
         let templates = Templates::new(&refs, 320, 240);
         assert!(templates.len() > 0);
         let p = search(&frame, &templates, None)[0];
@@ -835,10 +840,7 @@ mod tests {
         let reference = patch(60, 40, 1);
         let other = patch(60, 40, 3);
         let frame = frame_with(&other, (210, 95), 320, 240);
-        let refs = [SearchReference {
-            image: &reference,
-            runway: [20.0, 12.0, 40.0, 28.0],
-        }];
+        let refs = [pasted(&reference)];
         let templates = Templates::new(&refs, 320, 240);
         let p = search(&frame, &templates, None)[0];
         assert!(p.score < 0.8, "{p:?}");
@@ -850,10 +852,7 @@ mod tests {
         let b = image::imageops::resize(&a, 48, 32, image::imageops::FilterType::Triangle);
         let frame = frame_with(&a, (150, 60), 320, 240);
         let refs = [
-            SearchReference {
-                image: &a,
-                runway: [20.0, 12.0, 40.0, 28.0],
-            },
+            pasted(&a),
             SearchReference {
                 image: &b,
                 runway: [16.0, 9.6, 32.0, 22.4],
@@ -873,10 +872,7 @@ mod tests {
     fn two_templates_correlated_together_peak_as_each_alone() {
         let reference = patch(60, 40, 1);
         let frame = frame_with(&reference, (210, 95), 320, 240);
-        let refs = [SearchReference {
-            image: &reference,
-            runway: [20.0, 12.0, 40.0, 28.0],
-        }];
+        let refs = [pasted(&reference)];
         let templates = Templates::new(&refs, 320, 240);
         let (a, b) = (&templates.list[0], &templates.list[1]);
         assert_eq!(a.level, b.level);
@@ -908,10 +904,7 @@ mod tests {
     #[test]
     fn kits_kept_from_an_earlier_frame_give_the_same_placements() {
         let reference = patch(60, 40, 1);
-        let refs = [SearchReference {
-            image: &reference,
-            runway: [20.0, 12.0, 40.0, 28.0],
-        }];
+        let refs = [pasted(&reference)];
         let first = frame_with(&reference, (210, 95), 320, 240);
         let second = frame_with(&reference, (40, 150), 320, 240);
         let used = Templates::new(&refs, 320, 240);
