@@ -23,8 +23,9 @@
 //!   the reboot is forgotten. Any other jump back (old messages replayed, a
 //!   buffer flushed) is stale and dropped.
 //! - A position that moved faster than [`MAX_SPEED_MPS`] across the ground or
-//!   [`MAX_CLIMB_MPS`] up or down since the last fresh one is implausible and
-//!   dropped (X-Plane's too); against a stale one nothing is measured.
+//!   [`MAX_CLIMB_MPS`] up or down since the last fresh one, or an attitude that
+//!   turned faster than [`MAX_RATE_DPS`], is implausible and dropped (X-Plane's
+//!   too); against a stale one nothing is measured.
 //! - Invalid values (latitude outside ±90°, the 0,0 "no fix" position, NaN
 //!   angles) are counted and dropped.
 //! - A sample is only given while position and attitude are both younger than
@@ -209,6 +210,11 @@ pub const MAX_SPEED_MPS: f64 = 400.0;
 pub const MAX_CLIMB_MPS: f64 = 150.0;
 /// What a fix may jump besides (GNSS noise and re-acquisition), metres.
 const JUMP_SLACK_M: f64 = 50.0;
+/// Fastest plausible turn of roll, pitch or heading (twice an aerobatic
+/// roll rate), degrees per second.
+pub const MAX_RATE_DPS: f64 = 720.0;
+/// What an attitude may jump besides (estimator resets), degrees.
+const TURN_SLACK_DEG: f64 = 10.0;
 
 /// The autopilot's boot clock against the receiver's.
 #[derive(Debug, Clone, Copy)]
@@ -413,6 +419,28 @@ impl TelemetryState {
         ok
     }
 
+    /// Whether an attitude dated `t` is reachable from the last fresh one at
+    /// [`MAX_RATE_DPS`]; counted when not.
+    fn turnable(&mut self, roll: f64, pitch: f64, heading: f64, t: f64) -> bool {
+        let Some(a) = self.att.filter(|a| t - a.t <= self.cfg.stale_after_s) else {
+            return true;
+        };
+        let limit = MAX_RATE_DPS * (t - a.t).max(0.0) + TURN_SLACK_DEG;
+        let turn = |from: f64, to: f64| (to - from + 180.0).rem_euclid(360.0) - 180.0;
+        let ok = turn(a.roll, roll).abs() <= limit
+            && (pitch - a.pitch).abs() <= limit
+            && turn(a.heading, wrap360(heading)).abs() <= limit;
+        if !ok {
+            self.counters.implausible += 1;
+            if self.counters.implausible == 1 {
+                self.events.push(format!(
+                    "attitude turned faster than {MAX_RATE_DPS:.0}°/s: implausible, dropped (counted from here on)"
+                ));
+            }
+        }
+        ok
+    }
+
     fn refresh_landing(&mut self) {
         if self.mission.is_complete() {
             self.landing = landing_sequences(&self.mission.items(), self.cfg.landing_rule);
@@ -556,6 +584,9 @@ impl TelemetryState {
                     }
                     Stamp::Stale => return out,
                 };
+                if !self.turnable(roll, pitch, yaw, sent) {
+                    return out;
+                }
                 self.att = Some(Attitude {
                     t: sent,
                     boot_ms: Some(d.time_boot_ms),
@@ -666,14 +697,16 @@ impl TelemetryState {
                 self.counters.invalid += 1;
                 return;
             }
-            self.att = Some(Attitude {
-                t,
-                boot_ms: None,
-                roll,
-                pitch,
-                heading: wrap360(heading),
-            });
-            used = true;
+            if self.turnable(roll, pitch, heading, t) {
+                self.att = Some(Attitude {
+                    t,
+                    boot_ms: None,
+                    roll,
+                    pitch,
+                    heading: wrap360(heading),
+                });
+                used = true;
+            }
         }
         if let Some(gs) = d.ground_speed_mps.filter(|g| g.is_finite() && *g >= 0.0) {
             self.speed = Some(Speed {
@@ -990,7 +1023,7 @@ mod tests {
     }
 
     #[test]
-    fn positions_faster_than_an_aircraft_are_dropped() {
+    fn positions_and_turns_faster_than_an_aircraft_are_dropped() {
         let mut s = TelemetryState::new(TelemetryConfig::default());
         s.ingest(&ap(), &hb(), 0.0);
         stream(&mut s, 1_000, 10.0, 5);
@@ -1014,6 +1047,12 @@ mod tests {
         s.ingest(&ap(), &high(4_000), 13.0);
         s.ingest(&ap(), &att(4_000, 10.0), 13.0);
         assert!((s.sample(13.0).1.unwrap().alt_m - 10_120.0).abs() < 1e-9);
+        // Heading 10° to 190° in 0.1 s; 10° to 350° (20° across north) is fine.
+        s.ingest(&ap(), &att(4_100, 190.0), 13.1);
+        assert_eq!(s.counters().implausible, 3);
+        s.ingest(&ap(), &att(4_200, -10.0), 13.2);
+        assert_eq!(s.counters().implausible, 3);
+        assert!((s.sample(13.2).1.unwrap().heading_deg - 350.0).abs() < 1e-3);
     }
 
     #[test]
