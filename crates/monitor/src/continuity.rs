@@ -11,8 +11,12 @@
 //! [`MAX_SHIFT`] cells. Both regions are cut relative to their boxes, so a
 //! runway that moved and grew as the tracker followed it still correlates
 //! strongly; a tracker that locked onto other content after a jump does not.
-//! The whole frame would not tell: a cockpit that fills much of it stays the
-//! same across any cut.
+//! The region around the last box is also compared with the same place in
+//! the new frame ([`Glimpse::stayed`]): from one video frame to the next the
+//! scene there barely moves, while after a jump a tracker may find texture
+//! that looks like the runway's surroundings somewhere else, which the first
+//! test alone would pass. The whole frame would not tell: a cockpit that
+//! fills much of it stays the same across any cut.
 
 use image::RgbImage;
 
@@ -27,6 +31,16 @@ const MAX_SHIFT: isize = 2;
 /// tracker followed the runway; chosen on half of the real-cockpit stills
 /// (0.5, 0.8 and 0.9 tried) and checked on the other half.
 pub(crate) const MIN_CONTINUITY: f64 = 0.9;
+/// Below this correlation the scene where the runway last was is gone,
+/// wherever the tracker went: the region around the last box, in the same
+/// place of the next frame. From one video frame to the next (5 fps and up)
+/// it stays: of 991 pairs of consecutive frames of six simulated approaches
+/// (clear, haze, rain, dusk) at their truth boxes none fell below 0.8 (4 %
+/// below 0.9). Of 272 pairs of real cockpit stills seconds apart (the tune
+/// half) 59 % did; the rest change too little, far out, or show the cockpit.
+/// A tracker that follows look-alike texture after a jump passes the first
+/// test, not this one.
+pub(crate) const MIN_STAYED: f64 = 0.8;
 /// Fewest cells, in both regions, that a correlation is computed over (a
 /// quarter of the grid: a box mostly off the frame says nothing).
 const MIN_PAIRS: usize = CELLS * CELLS / 4;
@@ -36,6 +50,8 @@ const MIN_PAIRS: usize = CELLS * CELLS / 4;
 #[derive(Debug, Clone)]
 pub(crate) struct Glimpse {
     cells: Vec<Option<f64>>,
+    /// The box it was taken around.
+    at: BBox,
 }
 
 /// The region around `b` (grown by its size on every side), not clipped;
@@ -130,7 +146,7 @@ impl Glimpse {
     /// region is smaller than the cell grid or lies mostly off the frame.
     pub(crate) fn take(img: &RgbImage, b: &BBox) -> Option<Glimpse> {
         let cells = cells(img, region(b)?);
-        (cells.iter().flatten().count() >= MIN_PAIRS).then_some(Glimpse { cells })
+        (cells.iter().flatten().count() >= MIN_PAIRS).then_some(Glimpse { cells, at: *b })
     }
 
     /// How well the region around box `b` of `img` continues the region this
@@ -158,6 +174,13 @@ impl Glimpse {
             }
         }
         best.unwrap_or(0.0)
+    }
+
+    /// [`Glimpse::continuity`] where the box was: whether the scene around
+    /// the runway's last place is still there, whatever the tracker now
+    /// reports.
+    pub(crate) fn stayed(&self, img: &RgbImage) -> f64 {
+        self.continuity(img, &self.at)
     }
 }
 
@@ -191,6 +214,12 @@ mod tests {
         assert!(g.continuity(&frame(0, 60), &moved) > 0.9);
         // Another scene where the runway was.
         assert!(g.continuity(&frame(5, 90), &b) < MIN_CONTINUITY);
+        // The scene stayed where the runway was from one frame to the next;
+        // after a jump of 60 px it did not, though the box that followed
+        // it correlates.
+        assert!(g.stayed(&frame(0, 3)) > MIN_STAYED);
+        assert!(g.stayed(&frame(0, 60)) < MIN_STAYED);
+        assert!(g.stayed(&frame(5, 90)) < MIN_STAYED);
     }
 
     #[test]

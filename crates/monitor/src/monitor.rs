@@ -15,7 +15,7 @@ use crate::config::{
     Config, DecisionMode, DetectConfig, FitModel, GapAction, StaleAction, TelemetryMode,
     TrackerChoice,
 };
-use crate::continuity::{Glimpse, MIN_CONTINUITY};
+use crate::continuity::{Glimpse, MIN_CONTINUITY, MIN_STAYED};
 use crate::decision::{DecisionEngine, Evidence};
 use crate::geometry::{
     apply_homography, bbox_area, check_polygon_general, iou, min_corner_ahead_m, near_below_far,
@@ -1511,16 +1511,18 @@ impl Monitor {
     /// cut, a gap of seconds or a camera restart. Then nothing is inherited
     /// and the frame is searched afresh.
     fn view_jumped(&mut self, img: &RgbImage, tracked: &BBox, rec: &mut FrameRecord) -> bool {
-        let Some(c) = self.glimpse.take().map(|g| g.continuity(img, tracked)) else {
+        let Some(g) = self.glimpse.take() else {
             return false;
         };
-        if c >= MIN_CONTINUITY {
+        let (c, stayed) = (g.continuity(img, tracked), g.stayed(img));
+        if c >= MIN_CONTINUITY && stayed >= MIN_STAYED {
             return false;
         }
         self.reset_vision();
         self.stats.content_jumps += 1;
         rec.note = Some(format!(
-            "the view jumped (correlation {c:.2} with the last frame where the runway was); searching afresh"
+            "the view jumped (correlation {c:.2} around the tracked box, {stayed:.2} where the runway was, \
+             with the last frame that showed it); searching afresh"
         ));
         true
     }
