@@ -172,14 +172,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let summary = execute(&args)?;
     print_summary(&summary);
     if let Some(p) = &args.paths.summary_json {
-        std::fs::write(p, serde_json::to_string_pretty(&summary.to_json())?).with_context(
-            || {
-                format!(
-                    "--summary-json {}: cannot write the output file",
-                    p.display()
-                )
-            },
-        )?;
+        // Written whole, then renamed: never half a summary.
+        let what = || {
+            format!(
+                "--summary-json {}: cannot write the output file",
+                p.display()
+            )
+        };
+        let json = serde_json::to_string_pretty(&summary.to_json())?;
+        if p.exists() && !p.is_file() {
+            std::fs::write(p, json).with_context(what)?;
+        } else {
+            let tmp = partial_path(p);
+            std::fs::write(&tmp, json).with_context(what)?;
+            std::fs::rename(&tmp, p).with_context(what)?;
+        }
     }
     Ok(())
 }
@@ -261,6 +268,15 @@ pub fn execute_with(
     let limits = cfg.run.image_limits();
     let inputs = args.paths.resolve(&limits)?;
     check_run_outputs(args, &inputs)?;
+    if let Some(p) = args.paths.summary_json.as_deref().filter(|p| p.is_file()) {
+        // An earlier run's summary must not pass for this one's.
+        std::fs::remove_file(p).with_context(|| {
+            format!(
+                "--summary-json {}: cannot replace the output file",
+                p.display()
+            )
+        })?;
+    }
     let Some(frames_src) = inputs.frames.clone() else {
         bail!("no frames: give a scenario directory, or --video with --camera and --refs");
     };
@@ -397,7 +413,20 @@ pub fn execute_with(
             args.out.display()
         )
     };
-    let mut writer = ResultWriter::create(&args.out).with_context(|| out_err("create"))?;
+    // The rows go to OUT.partial, renamed to OUT when the run completes: a
+    // run cut short leaves the .partial file and no OUT, never an OUT that
+    // looks whole (nor one left from an earlier run). An OUT that exists but
+    // is not a file (a pipe, /dev/stdout) is written directly.
+    let direct = args.out.exists() && !args.out.is_file();
+    let partial = if direct {
+        args.out.clone()
+    } else {
+        partial_path(&args.out)
+    };
+    if args.out.is_file() {
+        std::fs::remove_file(&args.out).with_context(|| out_err("replace"))?;
+    }
+    let mut writer = ResultWriter::create(&partial).with_context(|| out_err("create"))?;
     let mut log = args.log.as_deref().map(NotesLog::create).transpose()?;
     let pb = crate::progress::bar(total.unwrap_or(0), args.quiet);
     pb.set_message("STANDBY");
@@ -483,6 +512,10 @@ pub fn execute_with(
     if n == 0 {
         bail!("no frames");
     }
+    drop(writer);
+    if !direct {
+        std::fs::rename(&partial, &args.out).with_context(|| out_err("finish"))?;
+    }
     let stats = monitor.stats().clone();
     let (mean, p95) = mean_p95(&ms);
     Ok(RunSummary {
@@ -504,6 +537,13 @@ pub fn execute_with(
         results: args.out.clone(),
         annotated,
     })
+}
+
+/// Where a run writes its rows until it completes: `OUT.partial`.
+fn partial_path(out: &Path) -> PathBuf {
+    let mut name = out.as_os_str().to_owned();
+    name.push(".partial");
+    PathBuf::from(name)
 }
 
 /// Refuses `--out`, `--log`, `--annotate` or `--summary-json` when it is an

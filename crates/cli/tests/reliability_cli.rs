@@ -116,3 +116,49 @@ fn an_output_path_that_is_an_input_of_the_run_is_refused() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_run_cut_short_leaves_a_partial_file_and_no_results() {
+    let dir = out_dir("partial");
+    // A long clockless run: the tiny approach's frames, many times over.
+    let sc = dir.join("long");
+    std::fs::create_dir_all(sc.join("frames")).unwrap();
+    let tiny = workspace_root().join("examples/tiny_clear");
+    copy_dir(&tiny.join("refs"), &sc.join("refs"));
+    std::fs::copy(tiny.join("camera.json"), sc.join("camera.json")).unwrap();
+    let frame = std::fs::read(tiny.join("frames/000005.png")).unwrap();
+    for k in 0..400 {
+        std::fs::write(sc.join(format!("frames/{k:06}.png")), &frame).unwrap();
+    }
+    let results = dir.join("results.csv");
+    let partial = dir.join("results.csv.partial");
+    // What an earlier run left must not pass for this run's results.
+    std::fs::write(&results, "frame,detected\n0,1\n").unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_glidepath"))
+        .arg("run")
+        .arg(&sc)
+        .arg("--out")
+        .arg(&results)
+        .args(["--quiet", "--threads", "1"])
+        .spawn()
+        .unwrap();
+    let rows = |p: &Path| std::fs::read_to_string(p).map_or(0, |s| s.lines().count());
+    let start = std::time::Instant::now();
+    while rows(&partial) < 3 && start.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "the run ended before it was cut short");
+    assert!(rows(&partial) >= 3, "rows so far are in the .partial file");
+    assert!(!results.exists(), "no results.csv from a run cut short");
+    // A run that completes leaves results.csv and no .partial file.
+    let whole = run(&scenario(&dir), &["--out".as_ref(), results.as_os_str()]);
+    assert!(
+        whole.status.success(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
+    assert_eq!(rows(&results), 11);
+    assert!(!partial.exists());
+}
