@@ -227,15 +227,6 @@ struct BootClock {
     last_rx_t: f64,
 }
 
-/// What the boot clock makes of a stamped message.
-enum Stamp {
-    /// Dated on the receiver's clock, seconds.
-    At(f64),
-    /// The first message after a reboot, dated at its receipt.
-    Rebooted(f64),
-    /// Too old to use.
-    Stale,
-}
 /// Track is only meaningful above this ground speed, m/s.
 const MIN_TRACK_SPEED: f64 = 2.0;
 
@@ -340,9 +331,11 @@ impl TelemetryState {
         true
     }
 
-    /// Dates a message stamped `boot_ms` received at `t` (see the module's
-    /// rules): on the receiver's clock, after a reboot, or stale.
-    fn stamp(&mut self, boot_ms: u32, t: f64) -> Stamp {
+    /// Dates a message stamped `boot_ms` received at `t` on the receiver's
+    /// clock (see the module's rules); None when it is stale. The first
+    /// message after a reboot is dated at its receipt, and what was learnt
+    /// before the reboot is forgotten.
+    fn stamp(&mut self, boot_ms: u32, t: f64) -> Option<f64> {
         let boot_s = f64::from(boot_ms) / 1000.0;
         let Some(c) = self.boot.as_mut() else {
             self.boot = Some(BootClock {
@@ -350,7 +343,7 @@ impl TelemetryState {
                 last_ms: boot_ms,
                 last_rx_t: t,
             });
-            return Stamp::At(t);
+            return Some(t);
         };
         if boot_ms < c.last_ms && c.last_ms - boot_ms > REBOOT_JUMP_MS {
             let unheard = t - c.last_rx_t;
@@ -363,14 +356,15 @@ impl TelemetryState {
                         f64::from(c.last_ms - boot_ms) / 1000.0
                     ));
                 }
-                return Stamp::Stale;
+                return None;
             }
+            self.forget_before_reboot();
             self.boot = Some(BootClock {
                 offset_s: t - boot_s,
                 last_ms: boot_ms,
                 last_rx_t: t,
             });
-            return Stamp::Rebooted(t);
+            return Some(t);
         }
         let dt = (t - c.last_rx_t).max(0.0);
         c.offset_s = (c.offset_s + CLOCK_DRIFT * dt).min(t - boot_s);
@@ -381,9 +375,9 @@ impl TelemetryState {
         let sent = boot_s + c.offset_s;
         if t - sent > self.cfg.stale_after_s {
             self.counters.stale += 1;
-            return Stamp::Stale;
+            return None;
         }
-        Stamp::At(sent)
+        Some(sent)
     }
 
     /// After a reboot: what was learnt before it is forgotten.
@@ -529,13 +523,8 @@ impl TelemetryState {
                         return out;
                     }
                 }
-                let sent = match self.stamp(d.time_boot_ms, t) {
-                    Stamp::At(sent) => sent,
-                    Stamp::Rebooted(sent) => {
-                        self.forget_before_reboot();
-                        sent
-                    }
-                    Stamp::Stale => return out,
+                let Some(sent) = self.stamp(d.time_boot_ms, t) else {
+                    return out;
                 };
                 let alt = f64::from(d.alt) / 1000.0;
                 if !self.reachable(lat, lon, alt, sent) {
@@ -576,13 +565,8 @@ impl TelemetryState {
                         return out;
                     }
                 }
-                let sent = match self.stamp(d.time_boot_ms, t) {
-                    Stamp::At(sent) => sent,
-                    Stamp::Rebooted(sent) => {
-                        self.forget_before_reboot();
-                        sent
-                    }
-                    Stamp::Stale => return out,
+                let Some(sent) = self.stamp(d.time_boot_ms, t) else {
+                    return out;
                 };
                 if !self.turnable(roll, pitch, yaw, sent) {
                     return out;
