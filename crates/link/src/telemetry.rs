@@ -401,14 +401,12 @@ impl TelemetryState {
         let ok = ground <= MAX_SPEED_MPS * dt + JUMP_SLACK_M
             && (alt - p.alt).abs() <= MAX_CLIMB_MPS * dt + JUMP_SLACK_M;
         if !ok {
-            self.counters.implausible += 1;
-            if self.counters.implausible == 1 {
-                self.events.push(format!(
-                    "position moved {ground:.0} m and {:.0} m up or down in {dt:.2} s: \
-                     implausible, dropped (counted from here on)",
+            self.implausible(|| {
+                format!(
+                    "position moved {ground:.0} m and {:.0} m up or down in {dt:.2} s",
                     alt - p.alt
-                ));
-            }
+                )
+            });
         }
         ok
     }
@@ -425,14 +423,20 @@ impl TelemetryState {
             && (pitch - a.pitch).abs() <= limit
             && turn(a.heading, wrap360(heading)).abs() <= limit;
         if !ok {
-            self.counters.implausible += 1;
-            if self.counters.implausible == 1 {
-                self.events.push(format!(
-                    "attitude turned faster than {MAX_RATE_DPS:.0}°/s: implausible, dropped (counted from here on)"
-                ));
-            }
+            self.implausible(|| format!("attitude turned faster than {MAX_RATE_DPS:.0}°/s"));
         }
         ok
+    }
+
+    /// Counts an implausible sample; the first is logged, saying `what`.
+    fn implausible(&mut self, what: impl FnOnce() -> String) {
+        self.counters.implausible += 1;
+        if self.counters.implausible == 1 {
+            self.events.push(format!(
+                "{}: implausible, dropped (counted from here on)",
+                what()
+            ));
+        }
     }
 
     fn refresh_landing(&mut self) {
