@@ -259,28 +259,24 @@ impl Fft2 {
         re: &mut [f32],
         im: Option<&mut [f32]>,
     ) {
-        let (w, h) = (self.w, self.h);
         let n = self.len();
         let s = 1.0 / n as f32;
-        fill(&mut self.pack[..n]);
-        self.col_i
-            .process_with_scratch(&mut self.pack, &mut self.scratch);
-        transpose(&self.pack, &mut self.tbuf, h, w);
-        self.row_i
-            .process_with_scratch(&mut self.tbuf, &mut self.scratch);
+        let mut z = std::mem::take(&mut self.tbuf);
+        self.inverse_t_raw_with(fill, &mut z);
         match im {
             Some(im) => {
-                for ((a, b), z) in re.iter_mut().zip(im.iter_mut()).zip(&self.tbuf[..n]) {
+                for ((a, b), z) in re.iter_mut().zip(im.iter_mut()).zip(&z[..n]) {
                     *a = z.re * s;
                     *b = z.im * s;
                 }
             }
             None => {
-                for (a, z) in re.iter_mut().zip(&self.tbuf[..n]) {
+                for (a, z) in re.iter_mut().zip(&z[..n]) {
                     *a = z.re * s;
                 }
             }
         }
+        self.tbuf = z;
     }
 
     /// Inverse transforms of spectra of real signals, keeping the real results.
