@@ -242,7 +242,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let library = ReferenceLibrary::load_with_cache(
         &inputs.refs_dir,
         &inputs.references,
-        &cfg.sift.reference_params(cfg.threads),
+        cfg.reference_features(),
         cfg.sift.cache,
         &cfg.run.image_limits(),
     )?;

@@ -10,9 +10,8 @@ use std::time::Instant;
 
 use anyhow::Context;
 use glidepath_features::{
-    draw::draw_matches, find_homography, match_descriptors, match_descriptors_signed, rgb_to_gray,
-    FeatureKind, Features, KeyPoint, Match, RansacParams, Sift, SiftParams, Surf, SurfFeatures,
-    SurfParams,
+    draw::draw_matches, find_homography, match_grouped, rgb_to_gray, Extractor, FeatureKind,
+    Features, Groups, RansacParams, SiftParams, SurfParams,
 };
 
 /// Arguments of `glidepath match`.
@@ -58,89 +57,41 @@ pub struct Args {
     pub surf_threshold: Option<f32>,
 }
 
-/// One image's features from the chosen detector(s).
+/// One image's features from the chosen detector(s), with where each detector's end.
 struct Detected {
-    sift: Features,
-    surf: SurfFeatures,
-    ms_sift: f64,
-    ms_surf: f64,
+    features: Features,
+    groups: Groups,
+    ms: f64,
 }
 
 impl Detected {
-    /// SIFT's keypoints, then SURF's (the indices the pooled matches refer to).
-    fn keypoints(&self) -> Vec<KeyPoint> {
-        let mut k = self.sift.keypoints.clone();
-        k.extend_from_slice(&self.surf.features.keypoints);
-        k
+    /// How many SIFT keypoints.
+    fn sift(&self) -> usize {
+        self.groups.ranges(self.features.keypoints.len())[0].len()
+    }
+
+    /// How many SURF keypoints.
+    fn surf(&self) -> usize {
+        self.features.keypoints.len() - self.sift()
     }
 }
 
-fn detect(
-    kind: FeatureKind,
-    sift: &mut Sift,
-    surf: &mut Surf,
-    img: &image::GrayImage,
-) -> anyhow::Result<Detected> {
+fn detect(x: &mut Extractor, img: &image::GrayImage) -> anyhow::Result<Detected> {
     let t0 = Instant::now();
-    let s = if kind.uses_sift() {
-        sift.detect_and_compute(img, None)?
-    } else {
-        Features::default()
-    };
-    let t1 = Instant::now();
-    let u = if kind.uses_surf() {
-        surf.detect_and_compute_signed(img, None)?
-    } else {
-        SurfFeatures::default()
-    };
-    let t2 = Instant::now();
+    let (features, groups) = x.detect_and_compute(img, None)?;
     Ok(Detected {
-        sift: s,
-        surf: u,
-        ms_sift: (t1 - t0).as_secs_f64() * 1e3,
-        ms_surf: (t2 - t1).as_secs_f64() * 1e3,
+        features,
+        groups,
+        ms: t0.elapsed().as_secs_f64() * 1e3,
     })
 }
 
-/// SIFT matched with SIFT and SURF with SURF (within the Laplacian's sign), pooled with
-/// indices into [`Detected::keypoints`].
-fn pooled_matches(a: &Detected, b: &Detected, ratio: f32, mutual: bool) -> Vec<Match> {
-    let mut m = match_descriptors(&a.sift.descriptors, &b.sift.descriptors, ratio, mutual);
-    let (qa, tb) = (a.sift.keypoints.len(), b.sift.keypoints.len());
-    m.extend(
-        match_descriptors_signed(
-            &a.surf.features.descriptors,
-            &a.surf.laplacian,
-            &b.surf.features.descriptors,
-            &b.surf.laplacian,
-            ratio,
-            mutual,
-        )
-        .into_iter()
-        .map(|x| Match {
-            query: x.query + qa,
-            train: x.train + tb,
-            distance: x.distance,
-        }),
-    );
-    m
-}
-
 fn describe(kind: FeatureKind, d: &Detected) -> String {
+    let (sift, surf, ms) = (d.sift(), d.surf(), d.ms);
     match kind {
-        FeatureKind::Sift => format!("{} keypoints ({:.1} ms)", d.sift.keypoints.len(), d.ms_sift),
-        FeatureKind::Surf => format!(
-            "{} SURF keypoints ({:.1} ms)",
-            d.surf.features.keypoints.len(),
-            d.ms_surf
-        ),
-        FeatureKind::Both => format!(
-            "{} SIFT keypoints ({:.1} ms) + {} SURF ({:.1} ms)",
-            d.sift.keypoints.len(),
-            d.ms_sift,
-            d.surf.features.keypoints.len(),
-            d.ms_surf
-        ),
+        FeatureKind::Sift => format!("{sift} keypoints ({ms:.1} ms)"),
+        FeatureKind::Surf => format!("{surf} SURF keypoints ({ms:.1} ms)"),
+        FeatureKind::Both => format!("{sift} SIFT keypoints + {surf} SURF ({ms:.1} ms)"),
     }
 }
 
@@ -153,26 +104,32 @@ fn load(p: &PathBuf) -> anyhow::Result<image::GrayImage> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let a = load(&args.img1)?;
     let b = load(&args.img2)?;
-    let mut sift = Sift::new(SiftParams {
+    let sift = SiftParams {
         upsample: !args.no_upsample,
         max_features: args.max_features,
         threads: args.threads.max(1),
         ..SiftParams::default()
-    });
+    };
     let defaults = SurfParams::default();
-    let mut surf = Surf::new(SurfParams {
+    let surf = SurfParams {
         hessian_threshold: args.surf_threshold.unwrap_or(defaults.hessian_threshold),
         max_features: args.max_features,
         ..defaults
-    });
+    };
     let kind = args.features;
-    let da = detect(kind, &mut sift, &mut surf, &a)
-        .with_context(|| format!("{}", args.img1.display()))?;
-    let db = detect(kind, &mut sift, &mut surf, &b)
-        .with_context(|| format!("{}", args.img2.display()))?;
-    let (ka, kb) = (da.keypoints(), db.keypoints());
+    let mut x = Extractor::new(kind, sift, surf);
+    let da = detect(&mut x, &a).with_context(|| format!("{}", args.img1.display()))?;
+    let db = detect(&mut x, &b).with_context(|| format!("{}", args.img2.display()))?;
+    let (ka, kb) = (&da.features.keypoints, &db.features.keypoints);
     let t2 = Instant::now();
-    let matches = pooled_matches(&da, &db, args.ratio, args.mutual);
+    let matches = match_grouped(
+        &da.features.descriptors,
+        da.groups,
+        &db.features.descriptors,
+        db.groups,
+        args.ratio,
+        args.mutual,
+    );
     let t3 = Instant::now();
     let src: Vec<[f64; 2]> = matches
         .iter()
@@ -199,28 +156,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok(h) => (Some(h.inliers.as_slice()), Some(&h.h)),
             Err(_) => (None, None),
         };
-        let pic = draw_matches(&a, &ka, &b, &kb, &matches, mask, h);
+        let pic = draw_matches(&a, ka, &b, kb, &matches, mask, h);
         pic.save(path)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if args.json {
         let mut times = serde_json::Map::new();
-        if kind.uses_sift() {
-            times.insert("sift1".into(), da.ms_sift.into());
-            times.insert("sift2".into(), db.ms_sift.into());
-        }
-        if kind.uses_surf() {
-            times.insert("surf1".into(), da.ms_surf.into());
-            times.insert("surf2".into(), db.ms_surf.into());
-        }
+        times.insert("detect1".into(), da.ms.into());
+        times.insert("detect2".into(), db.ms.into());
         times.insert("match".into(), ms(t2, t3).into());
         times.insert("homography".into(), ms(t3, t4).into());
         let j = serde_json::json!({
             "features": kind.to_string(),
             "image1": {"path": args.img1, "width": a.width(), "height": a.height(), "keypoints": ka.len(),
-                       "sift_keypoints": da.sift.keypoints.len(), "surf_keypoints": da.surf.features.keypoints.len()},
+                       "sift_keypoints": da.sift(), "surf_keypoints": da.surf()},
             "image2": {"path": args.img2, "width": b.width(), "height": b.height(), "keypoints": kb.len(),
-                       "sift_keypoints": db.sift.keypoints.len(), "surf_keypoints": db.surf.features.keypoints.len()},
+                       "sift_keypoints": db.sift(), "surf_keypoints": db.surf()},
             "matches": matches.len(),
             "inliers": inliers,
             "homography": est.as_ref().ok().map(|h| h.h),

@@ -301,12 +301,12 @@ pub fn execute_with(
     let camera = inputs.camera.clone();
     let refs_dir = inputs.refs_dir.clone();
 
-    // The reference library, SIFT computed once.
+    // The reference library, its features computed once.
     let t_lib = Instant::now();
     let library = ReferenceLibrary::load_with_cache(
         &refs_dir,
         &inputs.references,
-        &cfg.sift.reference_params(cfg.threads),
+        cfg.reference_features(),
         cfg.sift.cache,
         &limits,
     )?;

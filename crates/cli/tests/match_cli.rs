@@ -73,7 +73,7 @@ fn each_feature_kind_finds_the_shift() {
         assert_eq!(sift > 0, kind != "surf", "{j}");
         assert_eq!(surf > 0, kind != "sift", "{j}");
         assert_eq!(j["image1"]["keypoints"].as_u64().unwrap(), sift + surf);
-        assert_eq!(j["ms"].get("surf1").is_some(), kind != "sift");
+        assert!(j["ms"]["detect1"].as_f64().is_some_and(|t| t > 0.0), "{j}");
         let h = &j["homography"];
         assert!((h[0][2].as_f64().unwrap() + 7.0).abs() < 0.5, "{kind}: {h}");
         assert!((h[1][2].as_f64().unwrap() + 4.0).abs() < 0.5, "{kind}: {h}");

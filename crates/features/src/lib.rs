@@ -4,7 +4,8 @@
 //! The public API (kept small):
 //! - [`Sift`] with [`SiftParams`]: `detect_and_compute(&GrayImage, Option<Roi>) -> Features`
 //! - [`Surf`] with [`SurfParams`]: the same call, the same [`Features`]
-//! - [`FeatureKind`]: which detector(s) to run (`sift`, `surf`, `both`)
+//! - [`FeatureKind`]: which detector(s) to run (`sift`, `surf`, `both`), and [`Extractor`]
+//!   running them, with [`match_grouped`] matching each descriptor among its own kind
 //! - [`match_descriptors`]: k-NN (k = 2) with Lowe's ratio test and optional mutual check
 //! - [`find_homography`]: robust homography with an inlier mask
 
@@ -15,6 +16,7 @@ pub mod draw;
 pub mod homography;
 pub mod matching;
 pub mod normalize;
+pub mod pooled;
 pub mod rng;
 pub mod sift;
 pub mod similarity;
@@ -23,6 +25,7 @@ pub mod surf;
 pub use homography::find_homography;
 pub use matching::{match_descriptors, match_descriptors_signed};
 pub use normalize::{Clahe, Normalize};
+pub use pooled::{match_grouped, Extractor, Groups};
 pub use sift::{Sift, SiftParams};
 pub use similarity::find_similarity;
 pub use surf::{Surf, SurfFeatures, SurfParams};

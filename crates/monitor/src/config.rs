@@ -19,7 +19,10 @@ pub const BUDGET_WIDTH_PX: u32 = 1280;
 pub struct Config {
     /// Worker threads for SIFT (1 = one core, the benchmark setting).
     pub threads: usize,
-    /// SIFT options for references and frames.
+    /// Which keypoint detector(s) run: SIFT, SURF or both.
+    pub features: FeaturesConfig,
+    /// SIFT options for references and frames (the keypoint budgets and the
+    /// normalisation also apply to SURF).
     pub sift: SiftConfig,
     /// Detection: matching, homography and geometric sanity checks.
     pub detect: DetectConfig,
@@ -167,6 +170,7 @@ impl Default for Config {
     fn default() -> Self {
         Self {
             threads: 1,
+            features: FeaturesConfig::default(),
             sift: SiftConfig::default(),
             detect: DetectConfig::default(),
             track: TrackConfig::default(),
@@ -261,6 +265,12 @@ impl Config {
             (1..=256).contains(&self.threads),
             "threads",
             "must be 1..=256",
+        )?;
+        let t = self.features.surf_hessian_threshold;
+        check(
+            t.is_finite() && t > 0.0,
+            "features.surf_hessian_threshold",
+            "must be > 0",
         )?;
         let s = &self.sift;
         check(
@@ -488,6 +498,72 @@ impl Config {
             "must be a finite number > 0",
         )?;
         Ok(())
+    }
+}
+
+impl Config {
+    /// The detector options references are built with: `features.kind`, the `[sift]`
+    /// section's reference options on `threads`, and SURF with the reference budget.
+    pub fn reference_features(&self) -> crate::FeatureOptions {
+        crate::FeatureOptions {
+            kind: self.features.feature_kind(),
+            sift: self.sift.reference_params(self.threads),
+            surf: self.features.surf_params(self.sift.max_reference_features),
+        }
+    }
+}
+
+/// The keypoint detector(s) of references, frames and refinements (`[features]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FeaturesConfig {
+    /// `"sift"`, `"surf"` or `"both"` (each matched within its own kind, the matches
+    /// pooled). SURF takes the `[sift]` section's keypoint budgets and normalisation.
+    pub kind: DetectorKind,
+    /// SURF's threshold on the box-filter Hessian determinant (responses normalised by
+    /// the filter area, grey levels 0..=255); lower finds more, weaker blobs (> 0).
+    pub surf_hessian_threshold: f32,
+}
+
+impl Default for FeaturesConfig {
+    fn default() -> Self {
+        Self {
+            kind: DetectorKind::Sift,
+            surf_hessian_threshold: glidepath_features::SurfParams::default().hessian_threshold,
+        }
+    }
+}
+
+/// Which detector(s) `features.kind` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DetectorKind {
+    /// SIFT (Lowe 2004), the default.
+    Sift,
+    /// SURF (Bay et al. 2008).
+    Surf,
+    /// Both, each matched within its own kind.
+    Both,
+}
+
+impl FeaturesConfig {
+    /// The features crate's kind.
+    pub fn feature_kind(&self) -> glidepath_features::FeatureKind {
+        match self.kind {
+            DetectorKind::Sift => glidepath_features::FeatureKind::Sift,
+            DetectorKind::Surf => glidepath_features::FeatureKind::Surf,
+            DetectorKind::Both => glidepath_features::FeatureKind::Both,
+        }
+    }
+
+    /// The features crate's SURF options with a keypoint budget (the paper's octaves,
+    /// intervals and 64-D rotation-invariant descriptor).
+    pub fn surf_params(&self, max_features: usize) -> glidepath_features::SurfParams {
+        glidepath_features::SurfParams {
+            hessian_threshold: self.surf_hessian_threshold,
+            max_features: Some(max_features),
+            ..glidepath_features::SurfParams::default()
+        }
     }
 }
 

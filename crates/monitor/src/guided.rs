@@ -14,6 +14,7 @@
 //! unrelated keypoints whose descriptors are far. The caller refits the pose on
 //! the guided correspondences and applies every check to the result.
 
+use glidepath_features::Groups;
 use glidepath_guidance::Lens;
 
 use crate::plane::{Ground, PlanePose};
@@ -114,6 +115,8 @@ pub(crate) struct GuideSource<'a> {
     pub ground: &'a [Option<Ground>],
     /// Per keypoint: its descriptor.
     pub descriptors: &'a [[u8; 128]],
+    /// Which detector each descriptor came from (matched only within its kind).
+    pub groups: Groups,
 }
 
 /// The frame's side: keypoint pixels, normalised coordinates, descriptors and
@@ -122,6 +125,7 @@ pub(crate) struct GuideFrame<'a> {
     pub pixels: &'a [[f64; 2]],
     pub normalised: &'a [Option<[f64; 2]>],
     pub descriptors: &'a [[u8; 128]],
+    pub groups: Groups,
     pub grid: &'a FrameGrid,
 }
 
@@ -174,9 +178,12 @@ pub(crate) fn guided_matches(
         let Some(n) = pose.project(*g) else { continue };
         let p = lens.normalised_to_pixel(n[0], n[1]);
         let (mut best, mut second) = ((u32::MAX, usize::MAX), u32::MAX);
+        let kind = src.groups.group_of(i);
         frame.grid.around(p, radius_px, |j| {
             let q = frame.pixels[j];
-            if (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) > r2 {
+            if (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) > r2
+                || frame.groups.group_of(j) != kind
+            {
                 return;
             }
             let dj = dist2(d, &frame.descriptors[j]);
@@ -315,11 +322,13 @@ mod tests {
             pixels: &pix,
             normalised: &nrm,
             descriptors: &fdesc,
+            groups: Groups::sift_only(fdesc.len()),
             grid: &grid,
         };
         let src = GuideSource {
             ground: &ground,
             descriptors: &src_desc,
+            groups: Groups::sift_only(src_desc.len()),
         };
         // The hypothesis: the true pose moved a little (about 2 px in the image).
         let mut hyp = truth;

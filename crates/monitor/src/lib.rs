@@ -23,6 +23,7 @@ use glidepath_io::{Decision, PoseEstimate, ResultRow, Source, TelemetryRow};
 pub mod config;
 mod continuity;
 pub mod decision;
+mod feature_cache;
 pub mod geometry;
 mod guided;
 pub mod library;
@@ -36,10 +37,11 @@ mod search;
 mod verify;
 
 pub use config::{
-    Config, DecisionConfig, DecisionMode, DetectConfig, FitModel, GapAction, PoseConfig, RunConfig,
-    SiftConfig, StaleAction, Stills, TelemetryConfig, TelemetryMode, TrackConfig, TrackerChoice,
+    Config, DecisionConfig, DecisionMode, DetectConfig, DetectorKind, FeaturesConfig, FitModel,
+    GapAction, PoseConfig, RunConfig, SiftConfig, StaleAction, Stills, TelemetryConfig,
+    TelemetryMode, TrackConfig, TrackerChoice,
 };
-pub use library::{Reference, ReferenceLibrary};
+pub use library::{FeatureOptions, Reference, ReferenceLibrary};
 pub use monitor::{Monitor, MonitorStats};
 
 /// Errors of the monitor, all raised at start; [`Monitor::step`] never fails.

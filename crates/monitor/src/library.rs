@@ -1,13 +1,13 @@
-//! The reference library: the paper's "prior knowledge", with SIFT computed once.
+//! The reference library: the paper's "prior knowledge", with its features computed once.
 
 use std::path::{Path, PathBuf};
 
-use glidepath_features::{Features, KeyPoint, Sift, SiftParams};
+use glidepath_features::{Extractor, FeatureKind, Features, Groups, Sift, SiftParams, SurfParams};
 use glidepath_io::{decode_image_bytes, ImageLimits, ReferenceEntry, References};
 use image::GrayImage;
 
 use crate::geometry::{is_convex, Quad};
-use crate::MonitorError;
+use crate::{feature_cache, MonitorError};
 
 /// References whose longer side is at least this many pixels skip SIFT's 2×
 /// first octave even when the options ask for it (as frames do at the default
@@ -44,10 +44,34 @@ pub struct Reference {
     pub width: u32,
     /// Image height, pixels.
     pub height: u32,
-    /// SIFT keypoints and descriptors.
+    /// Keypoints and descriptors: SIFT's, then SURF's (see `groups`).
     pub features: Features,
+    /// Where each detector's features end in `features` (they match only their own kind).
+    pub groups: Groups,
     /// The grey image, for the photometric check of weak poses (see `detect.weak_min_inliers`).
     pub image: GrayImage,
+}
+
+/// What features the references get: the detector(s) and each one's options.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FeatureOptions {
+    /// SIFT, SURF or both.
+    pub kind: FeatureKind,
+    /// SIFT's options; their normalisation and pre-blur also prepare SURF's input.
+    pub sift: SiftParams,
+    /// SURF's options.
+    pub surf: SurfParams,
+}
+
+impl From<&SiftParams> for FeatureOptions {
+    /// SIFT only, with these options.
+    fn from(p: &SiftParams) -> Self {
+        Self {
+            kind: FeatureKind::Sift,
+            sift: p.clone(),
+            surf: SurfParams::default(),
+        }
+    }
 }
 
 /// All usable references, and what was wrong with the others.
@@ -59,10 +83,13 @@ pub struct ReferenceLibrary {
     pub problems: Vec<String>,
     /// How many references were read from the cache rather than computed.
     pub from_cache: usize,
+    /// The detector(s) the features were computed with.
+    pub kind: FeatureKind,
 }
 
 impl ReferenceLibrary {
-    /// Loads every reference in `refs_dir` listed by `refs` and computes SIFT once.
+    /// Loads every reference in `refs_dir` listed by `refs` and computes its features
+    /// once (SIFT only when given [`SiftParams`]).
     ///
     /// A reference that cannot be read, has bad corners, or too few keypoints is
     /// left out and named in `problems`; if none is usable the result is
@@ -70,21 +97,21 @@ impl ReferenceLibrary {
     pub fn load(
         refs_dir: &Path,
         refs: &References,
-        params: &SiftParams,
+        options: impl Into<FeatureOptions>,
     ) -> Result<ReferenceLibrary, MonitorError> {
-        Self::load_with_cache(refs_dir, refs, params, false, &ImageLimits::default())
+        Self::load_with_cache(refs_dir, refs, options, false, &ImageLimits::default())
     }
 
     /// As [`ReferenceLibrary::load`], reading and writing a feature cache in
-    /// `refs_dir/.glidepath-cache/` keyed by the file's bytes, the SIFT source
-    /// ([`glidepath_features::SIFT_FINGERPRINT`]) and the SIFT options
-    /// when `cache` is true (an unwritable directory just disables it). An
-    /// image over `limits` (see `run.max_image_megapixels`) is a problem, left
-    /// out undecoded.
+    /// `refs_dir/.glidepath-cache/` keyed by the file's bytes, the detector's source
+    /// ([`glidepath_features::SIFT_FINGERPRINT`], [`glidepath_features::SURF_FINGERPRINT`])
+    /// and its options when `cache` is true (an unwritable directory just disables it).
+    /// An image over `limits` (see `run.max_image_megapixels`) is a problem, left out
+    /// undecoded.
     pub fn load_with_cache(
         refs_dir: &Path,
         refs: &References,
-        params: &SiftParams,
+        options: impl Into<FeatureOptions>,
         cache: bool,
         limits: &ImageLimits,
     ) -> Result<ReferenceLibrary, MonitorError> {
@@ -108,21 +135,13 @@ impl ReferenceLibrary {
                     continue;
                 }
             };
-            hashes.push((i, fnv1a(&bytes)));
+            hashes.push((i, feature_cache::fnv1a(&bytes)));
             images.push((i, e.clone(), img));
         }
         let cache_dir = refs_dir.join(".glidepath-cache");
-        let mut lib = Self::build(images, params, |i, img| {
-            if !cache {
-                return None;
-            }
+        let mut lib = Self::build(images, &options.into(), |i| {
             let h = hashes.iter().find(|(j, _)| *j == i).map(|(_, h)| *h)?;
-            let key = cache_key(
-                h,
-                img,
-                &reference_params_for(params, img.width(), img.height()),
-            );
-            Some(cache_dir.join(format!("{key:016x}.sift")))
+            cache.then_some((cache_dir.as_path(), h))
         })?;
         lib.problems.splice(0..0, problems);
         if lib.references.is_empty() {
@@ -138,14 +157,14 @@ impl ReferenceLibrary {
     /// that already hold the images. Errors as [`ReferenceLibrary::load`].
     pub fn from_images(
         images: Vec<(ReferenceEntry, GrayImage)>,
-        params: &SiftParams,
+        options: impl Into<FeatureOptions>,
     ) -> Result<ReferenceLibrary, MonitorError> {
         let images = images
             .into_iter()
             .enumerate()
             .map(|(i, (e, im))| (i, e, im))
             .collect();
-        let lib = Self::build(images, params, |_, _| None)?;
+        let lib = Self::build(images, &options.into(), |_| None)?;
         if lib.references.is_empty() {
             return Err(MonitorError::NoReferences {
                 dir: PathBuf::new(),
@@ -155,13 +174,12 @@ impl ReferenceLibrary {
         Ok(lib)
     }
 
-    fn build(
+    fn build<'a>(
         images: Vec<(usize, ReferenceEntry, GrayImage)>,
-        params: &SiftParams,
-        cache_path: impl Fn(usize, &GrayImage) -> Option<PathBuf>,
+        options: &FeatureOptions,
+        cache: impl Fn(usize) -> Option<(&'a Path, u64)>,
     ) -> Result<ReferenceLibrary, MonitorError> {
-        let mut sift = Sift::new(params.clone());
-        let mut sift_large = Sift::new(reference_params_for(params, u32::MAX, u32::MAX));
+        let mut detectors = Detectors::new(options);
         let mut references = Vec::new();
         let mut problems = Vec::new();
         let mut from_cache = 0;
@@ -171,54 +189,21 @@ impl ReferenceLibrary {
                 problems.push(format!("reference {i} ({}): image is {w}x{h}", e.file));
                 continue;
             }
-            let (corners, has_corners) = match e.corners {
-                Some(c) => {
-                    if c.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
-                        problems.push(format!("reference {i} ({}): corners not finite", e.file));
-                        continue;
-                    }
-                    if !is_convex(&c) {
-                        problems.push(format!(
-                            "reference {i} ({}): corners do not form a convex quadrilateral \
-                             (order: near-left, far-left, far-right, near-right)",
-                            e.file
-                        ));
-                        continue;
-                    }
-                    (c, true)
-                }
-                None => {
-                    let (wf, hf) = (w as f64, h as f64);
-                    // near-left = bottom-left, far-left = top-left, far-right, near-right.
-                    ([[0.0, hf], [0.0, 0.0], [wf, 0.0], [wf, hf]], false)
+            let (corners, has_corners) = match polygon(&e, w, h) {
+                Ok(c) => c,
+                Err(why) => {
+                    problems.push(format!("reference {i} ({}): {why}", e.file));
+                    continue;
                 }
             };
-            let path = cache_path(i, &img);
-            let cached = path.as_deref().and_then(|p| read_cache(p, w, h));
-            let features = match cached {
-                Some(f) => {
-                    from_cache += 1;
-                    f
+            let (features, groups, cached) = match detectors.describe(&img, cache(i)) {
+                Ok(f) => f,
+                Err(err) => {
+                    problems.push(format!("reference {i} ({}): {err}", e.file));
+                    continue;
                 }
-                None => match if reference_params_for(params, w, h).upsample != params.upsample {
-                    &mut sift_large
-                } else {
-                    &mut sift
-                }
-                .detect_and_compute(&img, None)
-                {
-                    Ok(f) => {
-                        if let Some(p) = &path {
-                            write_cache(p, &f);
-                        }
-                        f
-                    }
-                    Err(err) => {
-                        problems.push(format!("reference {i} ({}): SIFT failed: {err}", e.file));
-                        continue;
-                    }
-                },
             };
+            from_cache += usize::from(cached);
             if features.keypoints.len() < MIN_REFERENCE_KEYPOINTS {
                 problems.push(format!(
                     "reference {i} ({}): only {} keypoints (at least {MIN_REFERENCE_KEYPOINTS} needed)",
@@ -236,6 +221,7 @@ impl ReferenceLibrary {
                 width: w,
                 height: h,
                 features,
+                groups,
                 image: img,
             });
         }
@@ -243,6 +229,7 @@ impl ReferenceLibrary {
             references,
             problems,
             from_cache,
+            kind: detectors.options.kind,
         })
     }
 
@@ -255,99 +242,124 @@ impl ReferenceLibrary {
     }
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
-}
-
-fn cache_key(file_hash: u64, img: &GrayImage, params: &SiftParams) -> u64 {
-    let mut p = params.clone();
-    p.threads = 1;
-    let text = format!(
-        "v2|{file_hash:016x}|{}x{}|{p:?}|{}|{}",
-        img.width(),
-        img.height(),
-        env!("CARGO_PKG_VERSION"),
-        glidepath_features::SIFT_FINGERPRINT
-    );
-    fnv1a(text.as_bytes())
-}
-
-const MAGIC: &[u8; 8] = b"GPSIFT01";
-
-/// The features cached at `path` for a `w` × `h` reference, or None when the
-/// file is missing, torn or holds a keypoint no SIFT run on that image can
-/// give (a NaN or infinite value, a position off the image, a size that is
-/// not positive, an angle outside [0, 360]): such a cache is recomputed and
-/// written again instead of trusted.
-fn read_cache(path: &Path, w: u32, h: u32) -> Option<Features> {
-    let bytes = std::fs::read(path).ok()?;
-    if bytes.len() < 16 || &bytes[..8] != MAGIC {
-        return None;
-    }
-    let n = u64::from_le_bytes(bytes[8..16].try_into().ok()?) as usize;
-    let rec = 6 * 4 + 128;
-    if bytes.len() != 16 + n.checked_mul(rec)? {
-        return None;
-    }
-    let mut f = Features::default();
-    for k in 0..n {
-        let b = &bytes[16 + k * rec..16 + (k + 1) * rec];
-        let g = |j: usize| -> Option<[u8; 4]> { b[j * 4..j * 4 + 4].try_into().ok() };
-        f.keypoints.push(KeyPoint {
-            x: f32::from_le_bytes(g(0)?),
-            y: f32::from_le_bytes(g(1)?),
-            size: f32::from_le_bytes(g(2)?),
-            angle: f32::from_le_bytes(g(3)?),
-            response: f32::from_le_bytes(g(4)?),
-            octave: i32::from_le_bytes(g(5)?),
-        });
-        let mut d = [0u8; 128];
-        d.copy_from_slice(&b[24..]);
-        f.descriptors.push(d);
-    }
-    f.keypoints
-        .iter()
-        .all(|k| plausible_keypoint(k, w, h))
-        .then_some(f)
-}
-
-/// Whether `k` could come from SIFT on a `w` × `h` image.
-fn plausible_keypoint(k: &KeyPoint, w: u32, h: u32) -> bool {
-    let finite = [k.x, k.y, k.size, k.angle, k.response]
-        .iter()
-        .all(|v| v.is_finite());
-    finite
-        && (0.0..=w as f32).contains(&k.x)
-        && (0.0..=h as f32).contains(&k.y)
-        && k.size > 0.0
-        && (0.0..=360.0).contains(&k.angle)
-}
-
-fn write_cache(path: &Path, f: &Features) {
-    let mut out = Vec::with_capacity(16 + f.keypoints.len() * 152);
-    out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&(f.keypoints.len() as u64).to_le_bytes());
-    for (k, d) in f.keypoints.iter().zip(&f.descriptors) {
-        for v in [k.x, k.y, k.size, k.angle, k.response] {
-            out.extend_from_slice(&v.to_le_bytes());
+/// The runway polygon of a reference: its corners checked, or the whole image.
+fn polygon(e: &ReferenceEntry, w: u32, h: u32) -> Result<(Quad, bool), &'static str> {
+    match e.corners {
+        Some(c) => {
+            if c.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+                return Err("corners not finite");
+            }
+            if !is_convex(&c) {
+                return Err("corners do not form a convex quadrilateral \
+                     (order: near-left, far-left, far-right, near-right)");
+            }
+            Ok((c, true))
         }
-        out.extend_from_slice(&k.octave.to_le_bytes());
-        out.extend_from_slice(d);
-    }
-    if let Some(dir) = path.parent() {
-        if std::fs::create_dir_all(dir).is_err() {
-            return;
+        None => {
+            let (wf, hf) = (w as f64, h as f64);
+            // near-left = bottom-left, far-left = top-left, far-right, near-right.
+            Ok(([[0.0, hf], [0.0, 0.0], [wf, 0.0], [wf, hf]], false))
         }
     }
-    // Write to a temporary name then rename, so a crash never leaves a torn cache.
-    let tmp = path.with_extension("tmp");
-    if std::fs::write(&tmp, &out).is_ok() && std::fs::rename(&tmp, path).is_err() {
-        let _ = std::fs::remove_file(&tmp);
+}
+
+/// The references' detectors: SIFT at the options' octave, SIFT for large images (no
+/// doubled octave), SURF.
+struct Detectors {
+    options: FeatureOptions,
+    sift: Sift,
+    sift_large: Sift,
+    surf: Extractor,
+}
+
+impl Detectors {
+    fn new(o: &FeatureOptions) -> Self {
+        Self {
+            options: o.clone(),
+            sift: Sift::new(o.sift.clone()),
+            sift_large: Sift::new(reference_params_for(&o.sift, u32::MAX, u32::MAX)),
+            surf: Extractor::new(FeatureKind::Surf, o.sift.clone(), o.surf.clone()),
+        }
+    }
+
+    /// The features of one reference (SIFT's then SURF's), their groups, and whether all
+    /// came from the cache (`cache`: its folder and the file's hash).
+    fn describe(
+        &mut self,
+        img: &GrayImage,
+        cache: Option<(&Path, u64)>,
+    ) -> Result<(Features, Groups, bool), String> {
+        let kind = self.options.kind;
+        let (mut f, mut cached) = (Features::default(), true);
+        if kind.uses_sift() {
+            let (s, hit) = self.sift_of(img, cache)?;
+            f = s;
+            cached &= hit;
+        }
+        let sift = f.keypoints.len();
+        let mut neg = 0;
+        if kind.uses_surf() {
+            let (u, n, hit) = self.surf_of(img, cache)?;
+            f.keypoints.extend(u.keypoints);
+            f.descriptors.extend(u.descriptors);
+            neg = n;
+            cached &= hit;
+        }
+        Ok((f, Groups::new(sift, neg), cached && cache.is_some()))
+    }
+
+    fn sift_of(
+        &mut self,
+        img: &GrayImage,
+        cache: Option<(&Path, u64)>,
+    ) -> Result<(Features, bool), String> {
+        let (w, h) = img.dimensions();
+        let params = reference_params_for(&self.options.sift, w, h);
+        let path = cache.map(|(dir, hash)| feature_cache::sift_path(dir, hash, img, &params));
+        if let Some(f) = path
+            .as_deref()
+            .and_then(|p| feature_cache::read_sift(p, w, h))
+        {
+            return Ok((f, true));
+        }
+        let sift = if params.upsample != self.options.sift.upsample {
+            &mut self.sift_large
+        } else {
+            &mut self.sift
+        };
+        let f = sift
+            .detect_and_compute(img, None)
+            .map_err(|e| format!("SIFT failed: {e}"))?;
+        if let Some(p) = &path {
+            feature_cache::write_sift(p, &f);
+        }
+        Ok((f, false))
+    }
+
+    fn surf_of(
+        &mut self,
+        img: &GrayImage,
+        cache: Option<(&Path, u64)>,
+    ) -> Result<(Features, usize, bool), String> {
+        let (w, h) = img.dimensions();
+        let o = &self.options;
+        let path =
+            cache.map(|(dir, hash)| feature_cache::surf_path(dir, hash, img, &o.surf, &o.sift));
+        if let Some((f, neg)) = path
+            .as_deref()
+            .and_then(|p| feature_cache::read_surf(p, w, h))
+        {
+            return Ok((f, neg, true));
+        }
+        let (f, groups) = self
+            .surf
+            .detect_and_compute(img, None)
+            .map_err(|e| format!("SURF failed: {e}"))?;
+        let neg = groups.ranges(f.keypoints.len())[1].len();
+        if let Some(p) = &path {
+            feature_cache::write_surf(p, &f, neg);
+        }
+        Ok((f, neg, false))
     }
 }
 
@@ -364,85 +376,6 @@ mod tests {
         assert!(reference_params_for(&p, 640, 360).upsample);
         assert!(!reference_params_for(&p, 1280, 720).upsample);
         assert!(!reference_params_for(&p, 300, 900).upsample);
-    }
-
-    #[test]
-    fn cache_key_changes_with_the_normalisation() {
-        let img = GrayImage::new(32, 16);
-        let none = SiftParams::default();
-        let clahe = SiftParams {
-            normalize: glidepath_features::Normalize::Clahe(glidepath_features::Clahe::default()),
-            ..SiftParams::default()
-        };
-        let clahe2 = SiftParams {
-            normalize: glidepath_features::Normalize::Clahe(glidepath_features::Clahe {
-                tile_px: 64,
-                clip_limit: 2.0,
-            }),
-            ..SiftParams::default()
-        };
-        let blur = SiftParams {
-            pre_blur_sigma: 1.0,
-            ..clahe.clone()
-        };
-        let keys: Vec<u64> = [&none, &clahe, &clahe2, &blur]
-            .iter()
-            .map(|p| cache_key(1, &img, p))
-            .collect();
-        for i in 0..keys.len() {
-            for j in i + 1..keys.len() {
-                assert_ne!(keys[i], keys[j], "options {i} and {j} share a cache key");
-            }
-        }
-        // Threads do not change the features, so they share the key.
-        let threaded = SiftParams {
-            threads: 4,
-            ..clahe.clone()
-        };
-        assert_eq!(cache_key(1, &img, &threaded), keys[1]);
-    }
-
-    #[test]
-    fn cache_round_trip() {
-        let dir = std::env::temp_dir().join(format!("gp-mon-cache-{}", std::process::id()));
-        let p = dir.join("x.sift");
-        let f = Features {
-            keypoints: vec![KeyPoint {
-                x: 1.5,
-                y: 2.5,
-                size: 3.0,
-                angle: 90.0,
-                response: 0.1,
-                octave: -1,
-            }],
-            descriptors: vec![[7u8; 128]],
-        };
-        write_cache(&p, &f);
-        assert_eq!(read_cache(&p, 8, 8), Some(f.clone()));
-        std::fs::write(&p, b"GPSIFT01garbage").unwrap();
-        assert_eq!(read_cache(&p, 8, 8), None);
-        // A cache that no SIFT run on the image could have written is not
-        // trusted: NaN or infinite values, a position off the image, a bad
-        // size or angle.
-        let bad: [fn(&mut KeyPoint); 6] = [
-            |k| k.x = f32::NAN,
-            |k| k.response = f32::INFINITY,
-            |k| k.y = 9.0,
-            |k| k.x = -0.5,
-            |k| k.size = 0.0,
-            |k| k.angle = 400.0,
-        ];
-        for (i, spoil) in bad.iter().enumerate() {
-            let mut g = f.clone();
-            spoil(&mut g.keypoints[0]);
-            write_cache(&p, &g);
-            assert_eq!(
-                read_cache(&p, 8, 8),
-                None,
-                "spoilt keypoint {i} was trusted"
-            );
-        }
-        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

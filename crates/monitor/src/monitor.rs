@@ -3,7 +3,8 @@
 use std::time::Instant;
 
 use glidepath_features::{
-    find_homography, find_similarity, match_descriptors, Match, RansacParams, Sift,
+    find_homography, find_similarity, match_grouped, Extractor, FeatureKind, Groups, Match,
+    RansacParams,
 };
 use glidepath_geo::{haversine_m, LocalFrame};
 use glidepath_guidance::{Lens, RunwayModel};
@@ -172,8 +173,8 @@ struct Coast {
 /// Body (forward, right, down) to north-east-down rotation, from telemetry.
 type Att = nalgebra::Matrix3<f64>;
 
-/// A frame's keypoints (full-resolution pixels) and descriptors.
-type FrameFeatures = (Vec<[f64; 2]>, Vec<[u8; 128]>);
+/// A frame's keypoints (full-resolution pixels), descriptors and their detectors' groups.
+type FrameFeatures = (Vec<[f64; 2]>, Vec<[u8; 128]>, Groups);
 
 /// A homography fit that passed every check.
 struct Fit {
@@ -204,6 +205,7 @@ struct Fit {
 struct Keyframe {
     points: Vec<[f64; 2]>,
     descriptors: Vec<[u8; 128]>,
+    groups: Groups,
     /// Reference polygon space → keyframe, and the sign of w in front.
     h: M3,
     w_sign: f64,
@@ -298,6 +300,7 @@ struct FramePoints {
     pixels: Vec<[f64; 2]>,
     normalised: Vec<Option<[f64; 2]>>,
     descriptors: Vec<[u8; 128]>,
+    groups: Groups,
     /// The pixels bucketed for guided matching (with the plane model and
     /// `detect.guided`).
     grid: Option<FrameGrid>,
@@ -473,8 +476,9 @@ pub struct Monitor {
     /// velocity (runway frame, m/s) between the last two such detections.
     det_pose: Option<(f64, PlanePose)>,
     pose_velocity: Option<nalgebra::Vector3<f64>>,
-    sift: Sift,
-    sift_up: Sift,
+    /// The frames' detector(s), without and with SIFT's doubled first octave.
+    sift: Extractor,
+    sift_up: Extractor,
     engine: DecisionEngine,
     tracker: Option<Box<dyn Tracker>>,
     tracker_scale: u32,
@@ -546,6 +550,20 @@ impl std::fmt::Debug for Monitor {
     }
 }
 
+/// An error unless the library's references were described by the detector(s) the
+/// configuration names (a SIFT-only library has nothing for SURF's frame features to
+/// match, and the other way round).
+fn check_library_kind(lib: &ReferenceLibrary, kind: FeatureKind) -> Result<(), MonitorError> {
+    if lib.kind == kind {
+        return Ok(());
+    }
+    Err(MonitorError::Setup(format!(
+        "the reference library holds {} features but `features.kind` is {kind}: \
+         build it with the same configuration",
+        lib.kind
+    )))
+}
+
 fn make_tracker(choice: TrackerChoice) -> Option<Box<dyn Tracker>> {
     let kind = match choice {
         TrackerChoice::None => return None,
@@ -603,8 +621,15 @@ impl Monitor {
         let threshold_frame = runway
             .as_ref()
             .map(|r| LocalFrame::new(r.threshold.lat, r.threshold.lon, r.threshold.alt_m));
-        let sift = Sift::new(config.sift.frame_params(config.threads, false));
-        let sift_up = Sift::new(config.sift.frame_params(config.threads, true));
+        check_library_kind(&library, config.features.feature_kind())?;
+        let extractor = |upsample| {
+            Extractor::new(
+                config.features.feature_kind(),
+                config.sift.frame_params(config.threads, upsample),
+                config.features.surf_params(config.sift.max_frame_features),
+            )
+        };
+        let (sift, sift_up) = (extractor(false), extractor(true));
         let engine = DecisionEngine::new(config.decision.clone());
         Ok(Monitor {
             cfg: config,
@@ -1272,7 +1297,7 @@ impl Monitor {
                     }
                     // A confirmation places nothing, its pose included.
                     self.frame_pose = d.pose.filter(|_| !d.confirm_only);
-                    if let Some((points, descriptors)) = d.frame_features.take() {
+                    if let Some((points, descriptors, groups)) = d.frame_features.take() {
                         // With the plane model the keyframe's keypoints go on the
                         // ground through its own pose.
                         let ground = match (&self.plane, d.pose) {
@@ -1291,6 +1316,7 @@ impl Monitor {
                         self.keyframe = Some(Keyframe {
                             points,
                             descriptors,
+                            groups,
                             h: d.h,
                             w_sign: d.w_sign,
                             corners,
@@ -1631,8 +1657,8 @@ impl Monitor {
                 let pooled = match self.detect_pooled(&now, factor, w, h, sample, &mut weak) {
                     Some(Ok(mut d)) => {
                         if self.cfg.detect.keyframe_max_chain > 0 {
-                            d.frame_features =
-                                unmatched.map(|u| (u.frame.pixels, u.frame.descriptors));
+                            d.frame_features = unmatched
+                                .map(|u| (u.frame.pixels, u.frame.descriptors, u.frame.groups));
                         }
                         Ok(d)
                     }
@@ -1980,7 +2006,7 @@ impl Monitor {
                 if self.cfg.detect.keyframe_max_chain > 0 {
                     d.frame_features = unmatched
                         .take()
-                        .map(|u| (u.frame.pixels, u.frame.descriptors));
+                        .map(|u| (u.frame.pixels, u.frame.descriptors, u.frame.groups));
                 }
                 return Ok(d);
             }
@@ -1996,7 +2022,7 @@ impl Monitor {
         match self.match_keyframe(&u.frame, u.factor, w, h, sample) {
             Some(Ok(mut d)) => {
                 if let Some(u) = unmatched.take() {
-                    d.frame_features = Some((u.frame.pixels, u.frame.descriptors));
+                    d.frame_features = Some((u.frame.pixels, u.frame.descriptors, u.frame.groups));
                 }
                 Ok(d)
             }
@@ -2090,9 +2116,9 @@ impl Monitor {
         } else {
             &mut self.sift
         };
-        let feats = sift
+        let (feats, groups) = sift
             .detect_and_compute(&gray, None)
-            .map_err(|e| (format!("SIFT: {e}"), None))?;
+            .map_err(|e| (format!("features: {e}"), None))?;
         if feats.keypoints.len() < dc.min_matches {
             return Err((
                 format!("only {} keypoints in the frame", feats.keypoints.len()),
@@ -2119,6 +2145,7 @@ impl Monitor {
             grid: guided.then(|| FrameGrid::new(&dst_all, dc.guided_radius_px * f)),
             pixels: dst_all,
             descriptors: feats.descriptors,
+            groups,
         };
 
         // Candidate references.
@@ -2142,7 +2169,14 @@ impl Monitor {
                 let r = &self.lib.references[i];
                 (
                     i,
-                    match_descriptors(&r.features.descriptors, &frame.descriptors, dc.ratio, false),
+                    match_grouped(
+                        &r.features.descriptors,
+                        r.groups,
+                        &frame.descriptors,
+                        frame.groups,
+                        dc.ratio,
+                        false,
+                    ),
                 )
             })
             .collect();
@@ -2241,7 +2275,7 @@ impl Monitor {
         match found {
             Some(mut d) => {
                 if self.cfg.detect.keyframe_max_chain > 0 {
-                    d.frame_features = Some((frame.pixels, frame.descriptors));
+                    d.frame_features = Some((frame.pixels, frame.descriptors, frame.groups));
                 }
                 Ok(d)
             }
@@ -2610,7 +2644,14 @@ impl Monitor {
             .keyframe
             .as_ref()
             .filter(|kf| kf.chain < dc.keyframe_max_chain)?;
-        let matches = match_descriptors(&kf.descriptors, &frame.descriptors, dc.ratio, false);
+        let matches = match_grouped(
+            &kf.descriptors,
+            kf.groups,
+            &frame.descriptors,
+            frame.groups,
+            dc.ratio,
+            false,
+        );
         if matches.len() < dc.min_matches {
             return None;
         }
@@ -2851,20 +2892,25 @@ impl Monitor {
                         dist.push(m.distance);
                     }
                 }
-                let descriptors = match target {
-                    Target::Library(li) => &self.lib.references[li].features.descriptors,
-                    Target::Keyframe(kf) => &kf.descriptors,
+                let (descriptors, groups) = match target {
+                    Target::Library(li) => {
+                        let r = &self.lib.references[li];
+                        (&r.features.descriptors, r.groups)
+                    }
+                    Target::Keyframe(kf) => (&kf.descriptors, kf.groups),
                 };
                 let guide = frame.grid.as_ref().map(|grid| {
                     (
                         GuideSource {
                             ground,
                             descriptors,
+                            groups,
                         },
                         GuideFrame {
                             pixels: &frame.pixels,
                             normalised: &frame.normalised,
                             descriptors: &frame.descriptors,
+                            groups: frame.groups,
                             grid,
                         },
                     )

@@ -14,7 +14,8 @@
 use glidepath_io::{Camera, Decision, ReferenceEntry, Source};
 use glidepath_monitor::geometry::iou;
 use glidepath_monitor::{
-    Config, DecisionMode, FrameInput, FrameRecord, Monitor, ReferenceLibrary, TelemetrySample,
+    Config, DecisionMode, DetectorKind, FrameInput, FrameRecord, Monitor, ReferenceLibrary,
+    TelemetrySample,
 };
 use image::{GrayImage, Rgb, RgbImage};
 
@@ -122,7 +123,7 @@ fn library(r: &RgbImage, cfg: &Config) -> ReferenceLibrary {
             },
             gray,
         )],
-        &cfg.sift.reference_params(1),
+        cfg.reference_features(),
     )
     .unwrap()
 }
@@ -168,6 +169,34 @@ fn fly_with(
 #[test]
 fn centred_approach_is_detected_tracked_and_lands() {
     check_centred_approach(&fly(Config::default(), 24, 0.0, |_| None));
+}
+
+#[test]
+fn centred_approach_lands_with_surf_and_with_both_detectors() {
+    for kind in [DetectorKind::Surf, DetectorKind::Both] {
+        let mut cfg = Config::default();
+        cfg.features.kind = kind;
+        let recs = fly(cfg, 24, 0.0, |_| None);
+        let inliers = recs.iter().filter_map(|(r, _)| r.inliers).max();
+        assert!(
+            inliers.is_some_and(|n| n >= 8),
+            "{kind:?}: inliers {inliers:?}"
+        );
+        check_centred_approach(&recs);
+    }
+}
+
+#[test]
+fn a_library_built_for_another_detector_is_refused() {
+    let r = reference();
+    let lib = library(&r, &Config::default());
+    let mut cfg = Config::default();
+    cfg.features.kind = DetectorKind::Surf;
+    let Err(err) = Monitor::new(cfg, lib, camera(), None) else {
+        panic!("a SIFT library was taken with features.kind = surf");
+    };
+    let text = err.to_string();
+    assert!(text.contains("sift") && text.contains("surf"), "{text}");
 }
 
 #[test]
