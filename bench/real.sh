@@ -4,7 +4,8 @@
 # scored against the truth boxes in the same call.
 #
 #   bench/real.sh DIR [--out OUTDIR] [--bin PATH] [--jobs N] [--split tune|holdout|all]
-#                 [--limit N] [--count N] [--video] [-- extra `glidepath run` flags]
+#                 [--limit N] [--count N] [--video] [--features sift|surf|both]
+#                 [-- extra `glidepath run` flags]
 #
 # DIR holds the scenario folders (real_N/ with frames/, refs/, camera.json,
 # truth.csv). Per scenario SCEN, one after the other on one thread each:
@@ -24,7 +25,8 @@
 # (frames on the contact sheet, 12), --video (glidepath told the frames are a
 # video, `[run] stills = false`, tracking between detections, instead of
 # --stills, which is also its default for frames without a clock; OpenCV still
-# detects on every frame).
+# detects on every frame), --features (the detector(s) of references and
+# frames, `[features] kind` in the run's config; sift by default).
 # Environment: GLIDEPATH_ARGS (split on spaces) replaces the default
 # `--stills --config OUTDIR/no-cache.toml` (no reference cache is written into DIR), for example with a --config that stands in for it on a binary
 # without the flag; the flags after `--` are added to it. PYTHON (python3).
@@ -32,8 +34,9 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 usage() { sed -n '\|^#   bench/real.sh|,/^#$/p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 data=""; out=""; bin=${GLIDEPATH:-}; jobs=1; split=all; limit=""; count=12; mode=--stills; video=0
+features=sift
 while (( $# )); do
-  [[ $1 == --@(out|bin|jobs|split|limit|count) && $# -lt 2 ]] && { echo "real.sh: $1 needs a value" >&2; usage; }
+  [[ $1 == --@(out|bin|jobs|split|limit|count|features) && $# -lt 2 ]] && { echo "real.sh: $1 needs a value" >&2; usage; }
   case $1 in
     --out) out=$2; shift 2 ;;
     --bin) bin=$2; shift 2 ;;
@@ -41,6 +44,7 @@ while (( $# )); do
     --split) split=$2; shift 2 ;;
     --limit) limit=$2; shift 2 ;;
     --count) count=$2; shift 2 ;;
+    --features) features=$2; shift 2 ;;
     --video) video=1; shift ;;
     --) shift; break ;;
     -h|--help) usage ;;
@@ -56,6 +60,7 @@ if [[ ! -d $data ]]; then
 fi
 data=$(cd "$data" && pwd)
 case $split in tune|holdout|all) ;; *) echo "real.sh: --split is tune, holdout or all" >&2; exit 2 ;; esac
+case $features in sift|surf|both) ;; *) echo "real.sh: --features is sift, surf or both" >&2; exit 2 ;; esac
 out=${out:-${CARGO_TARGET_DIR:-$root/target}/real-bench}
 python=${PYTHON:-python3}
 if [[ -z $bin ]]; then
@@ -75,10 +80,13 @@ bin=$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")
 # (refs/.glidepath-cache) into it.
 mkdir -p "$out"
 printf '[sift]\ncache = false\n' >"$out/no-cache.toml"
+# Written only when asked, so a binary older than the key still runs the default.
+[[ $features == sift ]] || printf '[features]\nkind = "%s"\n' "$features" >>"$out/no-cache.toml"
 config=$out/no-cache.toml
 if (( video )); then
   mode=""; config=$out/video.toml
   printf '[sift]\ncache = false\n[run]\nstills = false\n' >"$config"
+  [[ $features == sift ]] || printf '[features]\nkind = "%s"\n' "$features" >>"$config"
 fi
 # The glidepath flags reach the workers through the environment (one per line).
 read -r -a flags <<<"${GLIDEPATH_ARGS-$mode --config $config}"
