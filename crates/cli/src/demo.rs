@@ -121,6 +121,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 ..Default::default()
             },
             out: dir.join("results.csv"),
+            jsonl: None,
+            annotate_sdp: None,
             decision: Some(args.decision),
             tracker: None,
             stills: false,

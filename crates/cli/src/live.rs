@@ -12,6 +12,7 @@ use glidepath_link::decision_out::DecisionOutConfig;
 use glidepath_link::frames::{list_images, Pace};
 use glidepath_link::live::{run_live_with, FailSafe, FrameFeed, LiveOptions};
 use glidepath_link::mission::LandingRule;
+use glidepath_link::rows::{RowMatch, RowTelemetry};
 use glidepath_link::stream::parse_stream;
 use glidepath_link::telemetry::{Activation, TelemetryConfig};
 use glidepath_monitor::{DecisionMode, Monitor, ReferenceLibrary, TelemetryMode};
@@ -257,27 +258,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let mut monitor = Monitor::new(cfg, library, camera, runway)?;
 
+    let telemetry = telemetry_config(&args, activation);
+    let rows = if live_links {
+        // A live source (or a .tlog) is the telemetry.
+        None
+    } else {
+        scenario_rows(&args, inputs.telemetry.as_ref(), &frames, &telemetry)
+    };
     let opts = LiveOptions {
         mavlink: args.mavlink.clone(),
         xplane: args.xplane.clone(),
         tlog: args.tlog.clone().map(|p| (p, args.tlog_offset)),
+        rows,
         frames,
         pace: if args.replay {
             Pace::Replay
         } else {
             Pace::RealTime
         },
-        telemetry: TelemetryConfig {
-            stale_after_s: args.stale_after,
-            silent_after_s: args.silent_after,
-            landing_rule: match args.landing_rule {
-                LandingRuleArg::AfterLandStart => LandingRule::AfterLandStart,
-                LandingRuleArg::LandItem => LandingRule::LandItemOnly,
-            },
-            activation,
-            target_system: args.target_system,
-            request_mission: args.mavlink.is_some(),
-        },
+        telemetry,
         output: DecisionOutConfig {
             allow_go_around: args.allow_go_around,
             retry_interval_s: args.retry_interval,
@@ -307,6 +306,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let web = crate::web::start(&args.web)?;
+    if let Some(w) = &web {
+        w.set_source(&match (&opts.frames, &args.frames) {
+            (FrameFeed::Stream { source, .. }, _) => source.describe(),
+            (FrameFeed::Images { .. }, Some(d)) => d.display().to_string(),
+            _ => crate::web::source_name(&args.paths),
+        });
+    }
     let summary = run_live_with(&mut monitor, &opts, &mut out, log, &mut |rec, im, j| {
         if let Some(w) = &web {
             w.publish_with(rec, im, Some(j));
@@ -321,6 +327,50 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     crate::web::finish(&args.web, web);
     Ok(())
+}
+
+/// The live link's telemetry rules from the command line.
+fn telemetry_config(args: &Args, activation: Activation) -> TelemetryConfig {
+    TelemetryConfig {
+        stale_after_s: args.stale_after,
+        silent_after_s: args.silent_after,
+        landing_rule: match args.landing_rule {
+            LandingRuleArg::AfterLandStart => LandingRule::AfterLandStart,
+            LandingRuleArg::LandItem => LandingRule::LandItemOnly,
+        },
+        activation,
+        target_system: args.target_system,
+        request_mission: args.mavlink.is_some(),
+    }
+}
+
+/// Without a live source: the scenario's telemetry.csv, matched to its own
+/// frames as `run` matches them (image frames by number, a video by time).
+/// Frames from `--frames` or `--stream` are not the scenario's: the rows are
+/// not used for them (with a warning).
+fn scenario_rows(
+    args: &Args,
+    rows: Option<&Vec<glidepath_io::TelemetryRow>>,
+    frames: &FrameFeed,
+    cfg: &TelemetryConfig,
+) -> Option<RowTelemetry> {
+    let rows = rows?;
+    match frames {
+        FrameFeed::Images { .. } if args.frames.is_none() => Some(RowTelemetry::new(
+            rows.clone(),
+            RowMatch::Frame,
+            cfg.clone(),
+        )),
+        FrameFeed::Video(_) => Some(RowTelemetry::new(rows.clone(), RowMatch::Time, cfg.clone())),
+        _ => {
+            eprintln!(
+                "warning: the scenario's telemetry.csv is not used: it belongs to the \
+                 scenario's frames, not to --frames or --stream (give --mavlink, --xplane \
+                 or --tlog for telemetry)"
+            );
+            None
+        }
+    }
 }
 
 /// The end-of-run summary on stderr.

@@ -1,10 +1,14 @@
 //! The files a run writes: output paths that are an input of the run are
-//! refused, and the per-frame notes (`--log`) reach the disk row by row.
+//! refused, and the per-frame notes (`--log`) and JSON lines (`--jsonl`)
+//! reach the disk row by row.
 
 use std::fs::File;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
+use glidepath_io::{Decision, ResultRow, Source, CORNER_COLUMNS, POSE_COLUMNS, TIME_COLUMN};
+use serde_json::Value;
 
 /// `p` absolute and canonical as far as it exists: an output file often does
 /// not exist yet, so its directory is canonicalised and its name kept.
@@ -55,30 +59,32 @@ pub fn check_outputs(
 }
 
 /// What `--annotate` names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum AnnotateTarget {
     /// An H.264 MP4 file (the path ends in `.mp4`, any case).
     Mp4,
     /// A directory of PNG frames (an existing directory, or a path without an
     /// extension).
     Dir,
+    /// RTP/H.264 over UDP to `rtp://HOST:PORT` (the URL as given).
+    Rtp(String),
 }
 
-/// Classifies the `--annotate` path: a `.mp4` file or a directory; anything
-/// else (`a.avi`, `b.mkv`, a URL) is an error naming the flag and the path
-/// rather than a PNG directory named like a video.
+/// Classifies the `--annotate` path: a `.mp4` file, a directory or an
+/// `rtp://HOST:PORT` address (checked here); anything else (`a.avi`,
+/// `b.mkv`, another URL) is an error naming the flag and the path rather
+/// than a PNG directory named like a video.
 pub fn annotate_target(p: &Path) -> anyhow::Result<AnnotateTarget> {
     let text = p.to_string_lossy();
     if let Some((scheme, _)) = text.split_once("://") {
         if scheme.eq_ignore_ascii_case("rtp") {
-            bail!(
-                "--annotate {text}: sending the annotated video over RTP is not supported yet; \
-                 give a .mp4 file or a directory for PNG frames"
-            );
+            glidepath_video::rtp_out::parse_rtp_url(&text)
+                .with_context(|| format!("--annotate {text}"))?;
+            return Ok(AnnotateTarget::Rtp(text.into_owned()));
         }
         bail!(
             "--annotate {text}: {scheme}:// is not an output glidepath writes; give a .mp4 \
-             file or a directory for PNG frames (rtp:// is planned)"
+             file, a directory for PNG frames or rtp://HOST:PORT"
         );
     }
     match p.extension().and_then(|e| e.to_str()) {
@@ -159,6 +165,142 @@ impl NotesLog {
         };
         self.w.write_record(cells).with_context(what)?;
         self.w.flush().with_context(what)
+    }
+}
+
+/// Where a run writes a file until it completes: `OUT.partial`.
+pub fn partial_path(out: &Path) -> PathBuf {
+    let mut name = out.as_os_str().to_owned();
+    name.push(".partial");
+    PathBuf::from(name)
+}
+
+/// Whether `--jsonl` names standard output.
+pub fn is_stdout(p: &Path) -> bool {
+    p.as_os_str() == "-"
+}
+
+/// One `--jsonl` record: the `results.csv` fields under the same names, in
+/// the same order, then `note`. A missing value is `null` (the box too: the
+/// `-1` of FORMATS.md is a CSV convention).
+pub fn result_json(row: &ResultRow, note: Option<&str>) -> String {
+    let num = |v: f64| serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number);
+    let opt = |v: Option<f64>| v.map_or(Value::Null, num);
+    let b = row.bbox;
+    let mut fields: Vec<(&str, Value)> = vec![
+        ("frame", row.frame.into()),
+        ("detected", row.detected.into()),
+        ("x0", opt(b.map(|b| b[0]))),
+        ("y0", opt(b.map(|b| b[1]))),
+        ("x1", opt(b.map(|b| b[2]))),
+        ("y1", opt(b.map(|b| b[3]))),
+        (
+            "source",
+            match row.source {
+                Source::Detect => "detect",
+                Source::Track => "track",
+                Source::None => "none",
+            }
+            .into(),
+        ),
+        ("ms", num(row.ms)),
+        ("counter", row.counter.into()),
+        (
+            "decision",
+            match row.decision {
+                Decision::Standby => "STANDBY",
+                Decision::Land => "LAND",
+                Decision::Abort => "ABORT",
+            }
+            .into(),
+        ),
+    ];
+    for (k, name) in CORNER_COLUMNS.iter().enumerate() {
+        fields.push((name, opt(row.corners.map(|c| c[k / 2][k % 2]))));
+    }
+    fields.push(("reference", row.reference.map_or(Value::Null, Value::from)));
+    fields.push(("inliers", row.inliers.map_or(Value::Null, Value::from)));
+    let pose = row
+        .pose
+        .map(|p| [p.along_m, p.lateral_m, p.height_m, p.glide_deviation_deg]);
+    for (k, name) in POSE_COLUMNS.iter().enumerate() {
+        fields.push((name, opt(pose.map(|p| p[k]))));
+    }
+    fields.push((TIME_COLUMN, opt(row.time_s)));
+    fields.push(("note", note.map_or(Value::Null, Value::from)));
+    let body: Vec<String> = fields
+        .iter()
+        .map(|(k, v)| format!("{}:{v}", Value::from(*k)))
+        .collect();
+    format!("{{{}}}", body.join(","))
+}
+
+/// The `--jsonl` output: one JSON object per frame and line, flushed as it
+/// is written. A file goes to `FILE.partial`, renamed to FILE by
+/// [`JsonLines::finish`]; `-` (standard output) and a path that exists but
+/// is not a file (a pipe) are written directly.
+pub struct JsonLines {
+    shown: PathBuf,
+    /// `(partial, final)` when written through a `.partial` file.
+    rename: Option<(PathBuf, PathBuf)>,
+    w: Box<dyn Write>,
+}
+
+impl JsonLines {
+    /// Opens the output (removing an earlier file at the path, so that it
+    /// cannot pass for this run's).
+    pub fn create(path: &Path) -> anyhow::Result<JsonLines> {
+        let what =
+            |verb: &str| format!("--jsonl {}: cannot {verb} the output file", path.display());
+        if is_stdout(path) {
+            return Ok(JsonLines {
+                shown: path.to_path_buf(),
+                rename: None,
+                w: Box::new(std::io::stdout()),
+            });
+        }
+        if path.exists() && !path.is_file() {
+            let f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(path)
+                .with_context(|| what("open"))?;
+            return Ok(JsonLines {
+                shown: path.to_path_buf(),
+                rename: None,
+                w: Box::new(f),
+            });
+        }
+        if path.is_file() {
+            std::fs::remove_file(path).with_context(|| what("replace"))?;
+        }
+        let partial = partial_path(path);
+        let f = File::create(&partial).with_context(|| what("create"))?;
+        Ok(JsonLines {
+            shown: path.to_path_buf(),
+            rename: Some((partial, path.to_path_buf())),
+            w: Box::new(f),
+        })
+    }
+
+    /// Writes the record of one frame and flushes it.
+    pub fn write(&mut self, row: &ResultRow, note: Option<&str>) -> anyhow::Result<()> {
+        let mut line = result_json(row, note);
+        line.push('\n');
+        let shown = &self.shown;
+        let what = || format!("--jsonl {}: cannot write the output", shown.display());
+        self.w.write_all(line.as_bytes()).with_context(what)?;
+        self.w.flush().with_context(what)
+    }
+
+    /// The run completed: a file gets its final name.
+    pub fn finish(self) -> anyhow::Result<()> {
+        drop(self.w);
+        if let Some((partial, path)) = &self.rename {
+            std::fs::rename(partial, path).with_context(|| {
+                format!("--jsonl {}: cannot finish the output file", path.display())
+            })?;
+        }
+        Ok(())
     }
 }
 
@@ -243,11 +385,13 @@ mod tests {
         let file = d.join("plain");
         std::fs::write(&file, "x").ok();
         assert!(t(&file).is_err());
-        let err = t(Path::new("rtp://127.0.0.1:5600"))
-            .err()
-            .unwrap_or_default();
-        assert!(err.contains("not supported yet"), "{err}");
-        assert!(err.contains("rtp://127.0.0.1:5600"), "{err}");
+        assert_eq!(
+            t(Path::new("rtp://127.0.0.1:5600")),
+            Ok(AnnotateTarget::Rtp("rtp://127.0.0.1:5600".into()))
+        );
+        let err = t(Path::new("rtp://127.0.0.1")).err().unwrap_or_default();
+        assert!(err.contains("--annotate rtp://127.0.0.1"), "{err}");
+        assert!(err.contains("no port"), "{err}");
         let err = t(Path::new("udp://127.0.0.1:5600"))
             .err()
             .unwrap_or_default();

@@ -15,7 +15,8 @@ use image::RgbImage;
 
 use crate::inputs::{Inputs, ScenarioArgs};
 use crate::outputs::{
-    annotate_target, check_annotate_dir, check_outputs, AnnotateTarget, NotesLog,
+    annotate_target, check_annotate_dir, check_outputs, is_stdout, partial_path, AnnotateTarget,
+    JsonLines, NotesLog,
 };
 
 /// The decision rule on the command line.
@@ -49,6 +50,11 @@ pub struct Args {
     /// Where to write results.csv.
     #[arg(long)]
     pub out: PathBuf,
+    /// Also write one JSON object per frame and line (the results.csv fields
+    /// and the note; null where a value is missing) to FILE, or to standard
+    /// output with `-` (the summary then goes to standard error).
+    #[arg(long, value_name = "FILE|-")]
+    pub jsonl: Option<PathBuf>,
     /// Decision rule (overrides the config's decision.mode).
     #[arg(long, value_enum)]
     pub decision: Option<DecisionArg>,
@@ -65,10 +71,16 @@ pub struct Args {
     #[arg(long)]
     pub telemetry: Option<PathBuf>,
     /// Write annotated frames: a path ending in .mp4 gives an H.264 video, a
-    /// directory (an existing one, or a name without an extension) PNG frames;
-    /// anything else is refused (rtp:// is not supported yet).
-    #[arg(long)]
+    /// directory (an existing one, or a name without an extension) PNG frames,
+    /// rtp://HOST:PORT an RTP/H.264 stream over UDP (QGroundControl listens on
+    /// 5600); anything else is refused.
+    #[arg(long, value_name = "OUT.mp4|DIR|rtp://HOST:PORT")]
     pub annotate: Option<PathBuf>,
+    /// With --annotate rtp://…: write the stream's SDP to FILE, for players
+    /// that need one (ffplay, VLC); rewritten with the H.264 parameter sets
+    /// after the first frame.
+    #[arg(long, value_name = "FILE", requires = "annotate")]
+    pub annotate_sdp: Option<PathBuf>,
     /// Write the monitor's per-frame notes (why a detection was rejected, which
     /// fallback found the runway) as CSV: frame,source,decision,reference,inliers,note.
     #[arg(long)]
@@ -170,7 +182,12 @@ struct FrameItem {
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let summary = execute(&args)?;
-    print_summary(&summary);
+    if args.jsonl.as_deref().is_some_and(is_stdout) {
+        // Standard output carries the JSON lines alone.
+        write_summary(&mut std::io::stderr(), &summary);
+    } else {
+        write_summary(&mut std::io::stdout(), &summary);
+    }
     if let Some(p) = &args.paths.summary_json {
         // Written whole, then renamed: never half a summary.
         let what = || {
@@ -193,7 +210,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// Prints the end-of-run summary.
 pub fn print_summary(s: &RunSummary) {
-    println!(
+    write_summary(&mut std::io::stdout(), s);
+}
+
+/// Writes the end-of-run summary to `w` (errors writing it are ignored, as
+/// `println!` would panic on them).
+pub fn write_summary(w: &mut dyn std::io::Write, s: &RunSummary) {
+    let _ = writeln!(
+        w,
         "frames {} as {} (active {}), detection ran on {}, accepted {} ({} from a keyframe, {} from pooled matches), runway reported on {}, decode failures {}",
         s.frames,
         if s.stills { "independent stills" } else { "a video" },
@@ -205,13 +229,14 @@ pub fn print_summary(s: &RunSummary) {
         s.frames_with_runway,
         s.decode_failures
     );
-    println!(
+    let _ = writeln!(
+        w,
         "final decision {}; ms/frame mean {:.2}, p95 {:.2}; monitor {:.1} fps, overall {:.1} fps; references {:.0} ms",
         s.final_decision, s.ms_mean, s.ms_p95, s.monitor_fps, s.wall_fps, s.library_ms
     );
-    println!("results: {}", s.results.display());
+    let _ = writeln!(w, "results: {}", s.results.display());
     if let Some(a) = &s.annotated {
-        println!("annotated: {}", a.display());
+        let _ = writeln!(w, "annotated: {}", a.display());
     }
 }
 
@@ -263,6 +288,9 @@ pub fn execute_with(
     web: Option<&glidepath_web::WebSink>,
 ) -> anyhow::Result<RunSummary> {
     let cfg = load_config(args)?;
+    if let Some(w) = web {
+        w.set_source(&crate::web::source_name(&args.paths));
+    }
 
     // Inputs, and outputs that must not overwrite them.
     let limits = cfg.run.image_limits();
@@ -399,13 +427,7 @@ pub fn execute_with(
         }
     };
 
-    let mut annotate = match &args.annotate {
-        Some(p) => Some(
-            AnnotateSink::create(p, camera.width, camera.height, fps)
-                .with_context(|| format!("--annotate {}: cannot create the output", p.display()))?,
-        ),
-        None => None,
-    };
+    let mut annotate = open_annotate(args, camera.width, camera.height, fps)?;
 
     let out_err = |what: &str| {
         format!(
@@ -427,6 +449,7 @@ pub fn execute_with(
         std::fs::remove_file(&args.out).with_context(|| out_err("replace"))?;
     }
     let mut writer = ResultWriter::create(&partial).with_context(|| out_err("create"))?;
+    let mut jsonl = args.jsonl.as_deref().map(JsonLines::create).transpose()?;
     let mut log = args.log.as_deref().map(NotesLog::create).transpose()?;
     let pb = crate::progress::bar(total.unwrap_or(0), args.quiet);
     pb.set_message("STANDBY");
@@ -478,9 +501,15 @@ pub fn execute_with(
                 .map(|n| format!(": {n}"))
                 .unwrap_or_default()
         );
-        writer
-            .write(&rec.to_result_row())
-            .with_context(|| out_err("write"))?;
+        let mut row = rec.to_result_row();
+        if !clocked {
+            // Independent stills: the monitor's nominal frame / 30 s is no time.
+            row.time_s = None;
+        }
+        writer.write(&row).with_context(|| out_err("write"))?;
+        if let Some(j) = jsonl.as_mut() {
+            j.write(&row, rec.note.as_deref())?;
+        }
         if let Some(log) = log.as_mut() {
             log.write_row(&log_row(&rec))?;
         }
@@ -505,16 +534,16 @@ pub fn execute_with(
     pb.finish_and_clear();
     drop(log);
     let wall = t_loop.elapsed().as_secs_f64();
-    let annotated = match annotate {
-        Some(s) => Some(s.finish()?),
-        None => None,
-    };
+    let annotated = annotate.map(finish_annotate).transpose()?;
     if n == 0 {
         bail!("no frames");
     }
     drop(writer);
     if !direct {
         std::fs::rename(&partial, &args.out).with_context(|| out_err("finish"))?;
+    }
+    if let Some(j) = jsonl {
+        j.finish()?;
     }
     let stats = monitor.stats().clone();
     let (mean, p95) = mean_p95(&ms);
@@ -539,14 +568,7 @@ pub fn execute_with(
     })
 }
 
-/// Where a run writes its rows until it completes: `OUT.partial`.
-fn partial_path(out: &Path) -> PathBuf {
-    let mut name = out.as_os_str().to_owned();
-    name.push(".partial");
-    PathBuf::from(name)
-}
-
-/// Refuses `--out`, `--log`, `--annotate` or `--summary-json` when it is an
+/// Refuses `--out`, `--jsonl`, `--log`, `--annotate` or `--summary-json` when it is an
 /// input of the run (or the same file as another output).
 fn check_run_outputs(args: &Args, inputs: &Inputs) -> anyhow::Result<()> {
     let mut files = inputs.files.clone();
@@ -562,20 +584,71 @@ fn check_run_outputs(args: &Args, inputs: &Inputs) -> anyhow::Result<()> {
             .map(|p| (p.clone(), "--config".to_string())),
     );
     let mut outputs: Vec<(&str, &Path)> = vec![("--out", &args.out)];
+    outputs.extend(
+        args.jsonl
+            .as_deref()
+            .filter(|p| !is_stdout(p))
+            .map(|p| ("--jsonl", p)),
+    );
     outputs.extend(args.log.as_deref().map(|p| ("--log", p)));
-    outputs.extend(args.annotate.as_deref().map(|p| ("--annotate", p)));
+    let target = annotate_target_of(args)?;
+    if !matches!(target, Some(AnnotateTarget::Rtp(_))) {
+        outputs.extend(args.annotate.as_deref().map(|p| ("--annotate", p)));
+        if args.annotate_sdp.is_some() {
+            bail!("--annotate-sdp goes with --annotate rtp://HOST:PORT");
+        }
+    }
+    outputs.extend(args.annotate_sdp.as_deref().map(|p| ("--annotate-sdp", p)));
     outputs.extend(
         args.paths
             .summary_json
             .as_deref()
             .map(|p| ("--summary-json", p)),
     );
-    let target = args.annotate.as_deref().map(annotate_target).transpose()?;
     check_outputs(&outputs, &files)?;
     match (args.annotate.as_deref(), target) {
         (Some(d), Some(AnnotateTarget::Dir)) => check_annotate_dir(d, &files),
         _ => Ok(()),
     }
+}
+
+/// The `--annotate` output: an MP4 file, a PNG directory or an RTP stream.
+fn open_annotate(
+    args: &Args,
+    width: u32,
+    height: u32,
+    fps: f64,
+) -> anyhow::Result<Option<AnnotateSink>> {
+    let Some(p) = &args.annotate else {
+        return Ok(None);
+    };
+    let sink = match annotate_target(p)? {
+        AnnotateTarget::Rtp(url) => {
+            AnnotateSink::rtp(&url, width, height, fps, args.annotate_sdp.as_deref())
+                .with_context(|| format!("--annotate {url}: cannot start the stream"))?
+        }
+        _ => AnnotateSink::create(p, width, height, fps)
+            .with_context(|| format!("--annotate {}: cannot create the output", p.display()))?,
+    };
+    Ok(Some(sink))
+}
+
+/// Finishes the `--annotate` output; an RTP stream whose packets the network
+/// refused gets a warning (a receiver may come and go: not an error).
+fn finish_annotate(sink: AnnotateSink) -> anyhow::Result<PathBuf> {
+    if let Some((st, Some(e))) = sink.rtp_stats() {
+        eprintln!(
+            "warning: --annotate: {} of {} RTP packets could not be sent (last error: {e})",
+            st.send_errors,
+            st.send_errors + st.packets
+        );
+    }
+    Ok(sink.finish()?)
+}
+
+/// What `--annotate` names, if given.
+fn annotate_target_of(args: &Args) -> anyhow::Result<Option<AnnotateTarget>> {
+    args.annotate.as_deref().map(annotate_target).transpose()
 }
 
 /// The `--log` row of a record.

@@ -58,9 +58,22 @@ fn start_error(addr: &str, e: WebError) -> anyhow::Error {
     anyhow::Error::new(e).context(format!("--web {addr}: {hint}"))
 }
 
-/// After the run: with --web-hold, keep serving until the process is stopped.
+/// What the page names as the run's source: the video, else the scenario
+/// directory, else the camera file.
+pub fn source_name(paths: &crate::inputs::ScenarioArgs) -> String {
+    paths
+        .video
+        .as_deref()
+        .or(paths.scenario_dir())
+        .or(paths.camera.as_deref())
+        .map_or_else(|| "frames".to_string(), |p| p.display().to_string())
+}
+
+/// After the run: the page is told the run ended; with --web-hold, keep
+/// serving until the process is stopped.
 pub fn finish(args: &WebArgs, sink: Option<WebSink>) {
     if let Some(s) = sink {
+        s.end();
         if args.web_hold {
             eprintln!(
                 "operator view: run finished; still serving {} (Ctrl-C to stop)",

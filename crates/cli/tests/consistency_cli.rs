@@ -119,13 +119,14 @@ fn annotate_refuses_what_it_cannot_write_naming_the_flag_and_the_path() {
         .arg(tiny())
         .arg("--out")
         .arg(d.join("results.csv"))
-        .args(["--annotate", "rtp://127.0.0.1:5600", "-q"])
+        .args(["--annotate", "rtp://127.0.0.1", "-q"])
         .output()
         .unwrap();
     assert!(!o.status.success());
     let err = stderr(&o);
-    assert!(err.contains("--annotate rtp://127.0.0.1:5600"), "{err}");
-    assert!(err.contains("not supported yet"), "{err}");
+    assert!(err.contains("--annotate rtp://127.0.0.1"), "{err}");
+    assert!(err.contains("no port"), "{err}");
+    assert!(!d.join("results.csv").exists(), "refused before the run");
     let _ = std::fs::remove_dir_all(&d);
 }
 

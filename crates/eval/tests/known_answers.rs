@@ -34,6 +34,7 @@ fn r(frame: u64, bbox: Option<[f64; 4]>, ms: f64, decision: Decision) -> ResultR
         reference: None,
         inliers: None,
         pose: None,
+        time_s: None,
     }
 }
 

@@ -23,7 +23,7 @@ pub use scenario::{list_frames, load_image_checked, load_image_limited, FrameSou
 pub use tables::{
     parse_results, parse_telemetry, parse_truth, read_results, read_telemetry, read_truth,
     write_results, write_telemetry, write_truth, ResultWriter, CORNER_COLUMNS, MAX_ALT_M,
-    MAX_GROUND_SPEED_MPS, MAX_HEADING_DEG, MAX_PITCH_DEG, MAX_ROLL_DEG, MIN_ALT_M, POSE_COLUMNS,
-    RESULT_COLUMNS, TELEMETRY_COLUMNS, TRUTH_COLUMNS,
+    MAX_GROUND_SPEED_MPS, MAX_HEADING_DEG, MAX_PITCH_DEG, MAX_ROLL_DEG, MIN_ALT_M, MISSING,
+    POSE_COLUMNS, RESULT_COLUMNS, TELEMETRY_COLUMNS, TIME_COLUMN, TRUTH_COLUMNS,
 };
 pub use types::*;

@@ -46,6 +46,16 @@ pub const RESULT_COLUMNS: [&str; 10] = [
     "frame", "detected", "x0", "y0", "x1", "y1", "source", "ms", "counter", "decision",
 ];
 
+/// Optional `results.csv` column of the frame time, seconds; written last.
+pub const TIME_COLUMN: &str = "time_s";
+
+/// What the `results.csv` writer puts in a cell whose value is missing: an
+/// empty cell, in every column except the box `x0,y0,x1,y1`, which FORMATS.md
+/// fixes to `-1`. Readers also take `-1` in the corner, `reference` and
+/// `inliers` columns (files written before this rule). `truth.csv` keeps `-1`
+/// for unknown corners and distance.
+pub const MISSING: &str = "";
+
 /// The optional corner columns shared by truth and results.
 pub const CORNER_COLUMNS: [&str; 8] = ["c0u", "c0v", "c1u", "c1v", "c2u", "c2v", "c3u", "c3v"];
 
@@ -609,6 +619,7 @@ pub fn parse_results<R: Read>(reader: R, path: &Path) -> Result<Vec<ResultRow>, 
     let reference = t.optional("reference");
     let inliers = t.optional("inliers");
     let pose = t.pose_columns()?;
+    let time = t.optional(TIME_COLUMN);
     let mut out: Vec<ResultRow> = Vec::with_capacity(t.rows.len());
     for (line, rec) in &t.rows {
         let c = Cell {
@@ -646,6 +657,10 @@ pub fn parse_results<R: Read>(reader: R, path: &Path) -> Result<Vec<ResultRow>, 
                 None => None,
             },
             pose: c.pose(pose)?,
+            time_s: match time {
+                Some(i) if !c.raw(i).is_empty() => Some(c.num(i, TIME_COLUMN)?),
+                _ => None,
+            },
         });
     }
     Ok(out)
@@ -663,10 +678,12 @@ fn bbox_cells(b: Option<[f64; 4]>) -> [String; 4] {
     }
 }
 
-fn corner_cells(c: Option<[[f64; 2]; 4]>) -> [String; 8] {
+/// The eight corner cells; `missing` in each when there are none (`-1` in
+/// truth.csv, an empty cell in results.csv).
+fn corner_cells(c: Option<[[f64; 2]; 4]>, missing: &str) -> [String; 8] {
     match c {
         Some(c) => std::array::from_fn(|k| num(c[k / 2][k % 2])),
-        None => std::array::from_fn(|_| "-1".to_string()),
+        None => std::array::from_fn(|_| missing.to_string()),
     }
 }
 
@@ -726,7 +743,7 @@ pub fn write_truth(path: &Path, rows: &[TruthRow]) -> Result<(), IoError> {
     write_line(&mut w, path, &header)?;
     for r in rows {
         let b = bbox_cells(r.bbox);
-        let c = corner_cells(r.corners);
+        let c = corner_cells(r.corners, "-1");
         let mut cells = vec![
             r.frame.to_string(),
             num(r.distance_m),
@@ -764,15 +781,16 @@ fn result_cells(r: &ResultRow) -> Vec<String> {
         }
         .to_string(),
     );
-    cells.extend(corner_cells(r.corners));
-    cells.push(r.reference.map_or("-1".to_string(), |v| v.to_string()));
-    cells.push(r.inliers.map_or("-1".to_string(), |v| v.to_string()));
+    cells.extend(corner_cells(r.corners, MISSING));
+    cells.push(r.reference.map_or(MISSING.to_string(), |v| v.to_string()));
+    cells.push(r.inliers.map_or(MISSING.to_string(), |v| v.to_string()));
     match r.pose {
         Some(p) => {
             cells.extend([p.along_m, p.lateral_m, p.height_m, p.glide_deviation_deg].map(num))
         }
-        None => cells.extend(std::iter::repeat_n(String::new(), 4)),
+        None => cells.extend(std::iter::repeat_n(MISSING.to_string(), 4)),
     }
+    cells.push(r.time_s.map_or(MISSING.to_string(), num));
     cells
 }
 
@@ -785,7 +803,8 @@ pub struct ResultWriter {
 
 impl ResultWriter {
     /// Creates the file and writes the header (all columns, including the
-    /// optional corners, `reference` and `inliers`).
+    /// optional corners, `reference`, `inliers`, the pose and `time_s`, in
+    /// that order: a column added later goes last).
     pub fn create(path: &Path) -> Result<ResultWriter, IoError> {
         let mut w = create(path)?;
         let header: Vec<&str> = RESULT_COLUMNS
@@ -794,6 +813,7 @@ impl ResultWriter {
             .copied()
             .chain(["reference", "inliers"])
             .chain(POSE_COLUMNS.iter().copied())
+            .chain([TIME_COLUMN])
             .collect();
         write_line(&mut w, path, &header)?;
         w.flush().map_err(|e| IoError::file(path, e))?;

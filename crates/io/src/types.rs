@@ -177,6 +177,11 @@ pub struct ResultRow {
     /// The aircraft's position relative to the runway estimated from the
     /// detected polygon alone (no GNSS), if it was estimated for this frame.
     pub pose: Option<PoseEstimate>,
+    /// The frame's time, seconds (optional column `time_s`): telemetry's
+    /// time, the video's timestamp or frame / fps; `None` when the frames
+    /// carry no clock (independent stills).
+    #[serde(default)]
+    pub time_s: Option<f64>,
 }
 
 /// Vision-only position relative to the runway (optional `results.csv` columns

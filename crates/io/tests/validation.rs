@@ -538,6 +538,11 @@ fn truth_and_results_round_trip_with_missing_boxes() {
     assert!(fs::read_to_string(&p)
         .unwrap()
         .contains("1,-1,0,0,-1,-1,-1,-1,"));
+    // truth.csv keeps -1 for unknown corners (only results.csv leaves them empty).
+    assert!(fs::read_to_string(&p)
+        .unwrap()
+        .lines()
+        .any(|l| l.ends_with(",0.1,0,-1,-1,-1,-1,-1,-1,-1,-1")));
     assert_eq!(read_truth(&p).unwrap(), truth);
 
     let results = vec![
@@ -558,6 +563,7 @@ fn truth_and_results_round_trip_with_missing_boxes() {
                 height_m: 42.0,
                 glide_deviation_deg: 0.125,
             }),
+            time_s: Some(0.25),
         },
         ResultRow {
             frame: 2,
@@ -571,6 +577,7 @@ fn truth_and_results_round_trip_with_missing_boxes() {
             reference: None,
             inliers: None,
             pose: None,
+            time_s: None,
         },
     ];
     let p = d.path().join("results.csv");
@@ -694,4 +701,67 @@ fn pose_columns_come_as_a_set_and_must_be_numbers() {
     .unwrap();
     let e = read_results(&p).unwrap_err().to_string();
     assert!(e.contains("pose_lateral_m") && e.contains("line 3"), "{e}");
+}
+
+// ---------- missing values ----------
+
+#[test]
+fn a_missing_value_is_an_empty_cell_except_the_box_which_stays_minus_one() {
+    let d = tempfile::tempdir().unwrap();
+    let row = ResultRow {
+        frame: 0,
+        detected: false,
+        bbox: None,
+        source: Source::None,
+        ms: 1.5,
+        counter: 0,
+        decision: Decision::Standby,
+        corners: None,
+        reference: None,
+        inliers: None,
+        pose: None,
+        time_s: None,
+    };
+    let p = d.path().join("results.csv");
+    write_results(&p, &[row.clone()]).unwrap();
+    let mut rd = csv::Reader::from_path(&p).unwrap();
+    let head: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(head.last().map(String::as_str), Some("time_s"), "{head:?}");
+    let rec = rd.records().next().unwrap().unwrap();
+    assert_eq!(rec.len(), head.len());
+    for (name, cell) in head.iter().zip(rec.iter()) {
+        let boxed = ["x0", "y0", "x1", "y1"].contains(&name.as_str());
+        let fixed = ["frame", "detected", "source", "ms", "counter", "decision"];
+        if boxed {
+            assert_eq!(cell, "-1", "{name}: FORMATS.md fixes -1 for no box");
+        } else if !fixed.contains(&name.as_str()) {
+            assert_eq!(cell, MISSING, "{name} of a frame without it");
+        }
+    }
+    assert_eq!(read_results(&p).unwrap(), [row]);
+
+    // Files written before the rule (-1 corners, reference and inliers) still read.
+    let head = RESULT_HEADER.to_string() + ",c0u,c0v,c1u,c1v,c2u,c2v,c3u,c3v,reference,inliers";
+    let old = write(
+        d.path(),
+        "old.csv",
+        &format!("{head}\n0,0,-1,-1,-1,-1,none,1,0,ABORT,-1,-1,-1,-1,-1,-1,-1,-1,-1,-1\n"),
+    );
+    let r = read_results(&old).unwrap();
+    assert_eq!(
+        (r[0].corners, r[0].reference, r[0].inliers),
+        (None, None, None)
+    );
+    assert_eq!(r[0].time_s, None);
+    // A time that is there must be a number.
+    let bad = write(
+        d.path(),
+        "bad.csv",
+        &format!("{RESULT_HEADER},time_s\n0,0,-1,-1,-1,-1,none,1,0,ABORT,soon\n"),
+    );
+    assert_msg(
+        &err_text(read_results(&bad)),
+        "bad.csv",
+        &["line 2", "time_s"],
+    );
 }

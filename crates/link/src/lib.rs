@@ -10,6 +10,8 @@
 //!   timeouts and bounded retries.
 //! - [`xplane`]: X-Plane's UDP "DATA" output (records 17, 20 and optionally 3, 18).
 //! - [`tlog`]: recorded MAVLink logs (`.tlog`) as telemetry, aligned by time.
+//! - [`rows`]: a scenario's `telemetry.csv` as telemetry, matched to the
+//!   frames by number (images) or time (a video).
 //! - [`decision_out::DecisionLink`]: the decision back to the autopilot:
 //!   STATUSTEXT on every change, NAMED_VALUE_FLOAT values, and the go-around
 //!   command (only when allowed), resent until acknowledged.
@@ -27,6 +29,7 @@ pub mod decision_out;
 pub mod frames;
 pub mod live;
 pub mod mission;
+pub mod rows;
 pub mod rtp;
 pub mod stream;
 pub mod telemetry;

@@ -27,6 +27,7 @@ use mavlink::dialects::ardupilotmega::MavMessage;
 use crate::conn::{own_heartbeat, spawn_xplane_listener, Clock, Incoming, MavLink};
 use crate::decision_out::{DecisionLink, DecisionOutConfig, GoAroundStatus, Report};
 use crate::frames::{spawn_image_files, spawn_video, LatestSlot, Pace, Take};
+use crate::rows::RowTelemetry;
 use crate::stream::{spawn_stream, StreamOptions, StreamSource, StreamStats};
 use crate::telemetry::{Counters, Health, LinkSample, TelemetryConfig, TelemetryState};
 use crate::tlog::{read_tlog, TlogTelemetry};
@@ -72,6 +73,9 @@ pub struct LiveOptions {
     pub xplane: Option<String>,
     /// A recorded log instead of a live link, with its offset (video 0 s = log start + offset).
     pub tlog: Option<(PathBuf, f64)>,
+    /// Recorded rows (a scenario's telemetry.csv) instead of a live link,
+    /// matched to the frames by number or time; ignored with `tlog`.
+    pub rows: Option<RowTelemetry>,
     /// The frames.
     pub frames: FrameFeed,
     /// Real-time pacing (drops, keep latest) or replay (no drops).
@@ -397,7 +401,12 @@ pub fn run_live_with(
         }
         None => None,
     };
-    let has_telemetry = has_live_telemetry || tlog.is_some();
+    let rows = if tlog.is_some() {
+        None
+    } else {
+        opts.rows.as_ref()
+    };
+    let has_telemetry = has_live_telemetry || tlog.is_some() || rows.is_some();
 
     let (tx, rx) = channel::<Incoming>();
     let link = match &opts.mavlink {
@@ -506,15 +515,16 @@ pub fn run_live_with(
                     }
                 }
                 // Telemetry aligned to the frame.
-                let (frame_time, health, sample) = match tlog.as_mut() {
-                    Some(r) => {
+                let (frame_time, health, sample) = match (tlog.as_mut(), rows) {
+                    (Some(r), _) => {
                         let (h, s) = r.advance_to(f.source_time_s);
                         for e in r.state_mut().drain_events() {
                             log(&format!("tlog: {e}"));
                         }
                         (f.source_time_s, h, s)
                     }
-                    None => {
+                    (None, Some(r)) => r.at(f.index, f.source_time_s),
+                    (None, None) => {
                         let t = clock.now_s();
                         let (h, s) = lock(&core).tel.sample(t);
                         (f.time_s, h, s)

@@ -94,6 +94,7 @@ fn run(
         mavlink: Some(format!("udpin:127.0.0.1:{port}")),
         xplane: None,
         tlog: None,
+        rows: None,
         frames: FrameFeed::Images { paths, fps: FPS },
         pace: Pace::RealTime,
         telemetry: tel,

@@ -190,6 +190,7 @@ impl FrameRecord {
             reference: self.reference,
             inliers: self.inliers,
             pose: self.pose,
+            time_s: Some(self.time_s),
         }
     }
 }

@@ -6,7 +6,8 @@
 //! - [`VideoWriter`] encodes RGB frames with OpenH264 and muxes them into an MP4
 //!   file with the timestamps given.
 //! - [`annotate`] draws the monitor's state onto a frame (the seed paper's Fig. 6),
-//!   and [`AnnotateSink`] sends annotated frames to an MP4 file or a PNG directory.
+//!   and [`AnnotateSink`] sends annotated frames to an MP4 file, a PNG directory
+//!   or, as RTP/H.264 over UDP ([`rtp_out`]), to a player such as QGroundControl.
 //! - [`refs`] turns frames of a prior flight into a reference library.
 
 mod error;
@@ -19,6 +20,7 @@ mod yuv;
 pub mod annotate;
 pub mod font;
 pub mod refs;
+pub mod rtp_out;
 
 pub use error::VideoError;
 pub use reader::{VideoFrame, VideoReader};

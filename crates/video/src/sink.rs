@@ -1,9 +1,11 @@
-//! Where annotated frames go: `--annotate out.mp4` or `--annotate DIR`.
+//! Where annotated frames go: `--annotate out.mp4`, `--annotate DIR` or
+//! `--annotate rtp://HOST:PORT`.
 
 use std::path::{Path, PathBuf};
 
 use image::RgbImage;
 
+use crate::rtp_out::{RtpSender, RtpStats};
 use crate::{VideoError, VideoWriter};
 
 /// The destination of annotated frames.
@@ -17,6 +19,8 @@ pub enum AnnotateSink {
         /// Frames written so far.
         written: u64,
     },
+    /// H.264 over RTP to a UDP address.
+    Rtp(Box<RtpSender>),
 }
 
 impl AnnotateSink {
@@ -49,10 +53,33 @@ impl AnnotateSink {
         }
     }
 
+    /// Sends the frames to `url` (`rtp://HOST:PORT`) as RTP/H.264, writing
+    /// the stream's SDP to `sdp` if given.
+    pub fn rtp(
+        url: &str,
+        width: u32,
+        height: u32,
+        fps: f64,
+        sdp: Option<&Path>,
+    ) -> Result<AnnotateSink, VideoError> {
+        Ok(AnnotateSink::Rtp(Box::new(RtpSender::create(
+            url, width, height, fps, sdp,
+        )?)))
+    }
+
+    /// What an RTP sink sent so far, and its last send error.
+    pub fn rtp_stats(&self) -> Option<(RtpStats, Option<String>)> {
+        match self {
+            AnnotateSink::Rtp(s) => Some((s.stats(), s.last_send_error().map(String::from))),
+            _ => None,
+        }
+    }
+
     /// Writes one annotated frame with frame number `index`, shown at `time_s`.
     pub fn write(&mut self, index: u64, image: &RgbImage, time_s: f64) -> Result<(), VideoError> {
         match self {
             AnnotateSink::Video(w) => w.write(image, time_s),
+            AnnotateSink::Rtp(s) => s.write(image, time_s),
             AnnotateSink::Frames { dir, written } => {
                 let path = dir.join(format!("{index:06}.png"));
                 image.save(&path).map_err(|e| VideoError::Image {
@@ -65,7 +92,8 @@ impl AnnotateSink {
         }
     }
 
-    /// Finishes the output (writes the MP4 index) and returns where it went.
+    /// Finishes the output (writes the MP4 index, ends an RTP stream) and
+    /// returns where it went.
     pub fn finish(self) -> Result<PathBuf, VideoError> {
         match self {
             AnnotateSink::Video(w) => {
@@ -74,6 +102,11 @@ impl AnnotateSink {
                 Ok(path)
             }
             AnnotateSink::Frames { dir, .. } => Ok(dir),
+            AnnotateSink::Rtp(s) => {
+                let to = format!("rtp://{}", s.destination());
+                s.finish()?;
+                Ok(PathBuf::from(to))
+            }
         }
     }
 }

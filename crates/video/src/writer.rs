@@ -126,26 +126,11 @@ impl VideoWriter {
                 options.fps
             )));
         }
-        let (mode, bitrate) = match options.bitrate_bps {
-            Some(b) => (RateControlMode::Bitrate, b.clamp(10_000, 200_000_000)),
-            None => (RateControlMode::Off, 0),
-        };
-        let config = EncoderConfig::new()
-            .bitrate(BitRate::from_bps(bitrate))
-            .max_frame_rate(FrameRate::from_hz(options.fps as f32))
-            .rate_control_mode(mode)
-            .usage_type(UsageType::CameraVideoRealTime)
-            .skip_frames(false)
-            .qp(QpRange::new(0, options.max_qp.min(51)))
-            .intra_frame_period(IntraFramePeriod::from_num_frames(options.keyframe_interval));
-        let encoder =
-            Encoder::with_api_config(OpenH264API::from_source(), config).map_err(|e| {
-                VideoError::Encode {
-                    path: path.clone(),
-                    frame: 0,
-                    message: format!("cannot start the H.264 encoder: {e}"),
-                }
-            })?;
+        let encoder = new_encoder(&options).map_err(|message| VideoError::Encode {
+            path: path.clone(),
+            frame: 0,
+            message,
+        })?;
         let file = File::create(&path).map_err(|source| VideoError::Io {
             path: path.clone(),
             source,
@@ -234,31 +219,13 @@ impl VideoWriter {
             }
         }
 
-        let mut buf = Vec::new();
-        rgb_to_i420(image, &mut buf);
-        let yuv = YUVBuffer::from_vec(buf, self.width as usize, self.height as usize);
-        let ts = openh264::Timestamp::from_millis((time_s * 1000.0).round() as u64);
-        let mut nals: Vec<Vec<u8>> = Vec::new();
-        let sync;
-        {
-            let bs = self
-                .encoder
-                .encode_at(&yuv, ts)
-                .map_err(|e| VideoError::Encode {
-                    path: self.path.clone(),
-                    frame,
-                    message: e.to_string(),
-                })?;
-            sync = matches!(bs.frame_type(), openh264::encoder::FrameType::IDR);
-            for l in 0..bs.num_layers() {
-                let Some(layer) = bs.layer(l) else { continue };
-                for n in 0..layer.nal_count() {
-                    if let Some(nal) = layer.nal_unit(n) {
-                        nals.push(strip_start_code(nal).to_vec());
-                    }
-                }
+        let (nals, sync) = encode_nals(&mut self.encoder, image, time_s).map_err(|message| {
+            VideoError::Encode {
+                path: self.path.clone(),
+                frame,
+                message,
             }
-        }
+        })?;
 
         let mut data = Vec::new();
         for nal in nals {
@@ -402,6 +369,49 @@ fn mux_err(path: &Path, frame: u64, e: mp4::Error) -> VideoError {
         frame,
         message: format!("MP4 muxer: {e}"),
     }
+}
+
+/// An OpenH264 encoder with the settings of `options`.
+pub(crate) fn new_encoder(options: &WriterOptions) -> Result<Encoder, String> {
+    let (mode, bitrate) = match options.bitrate_bps {
+        Some(b) => (RateControlMode::Bitrate, b.clamp(10_000, 200_000_000)),
+        None => (RateControlMode::Off, 0),
+    };
+    let config = EncoderConfig::new()
+        .bitrate(BitRate::from_bps(bitrate))
+        .max_frame_rate(FrameRate::from_hz(options.fps as f32))
+        .rate_control_mode(mode)
+        .usage_type(UsageType::CameraVideoRealTime)
+        .skip_frames(false)
+        .qp(QpRange::new(0, options.max_qp.min(51)))
+        .intra_frame_period(IntraFramePeriod::from_num_frames(options.keyframe_interval));
+    Encoder::with_api_config(OpenH264API::from_source(), config)
+        .map_err(|e| format!("cannot start the H.264 encoder: {e}"))
+}
+
+/// Encodes one frame (even width and height) shown at `time_s`: its NAL
+/// units without start codes, and whether it is an IDR picture.
+pub(crate) fn encode_nals(
+    encoder: &mut Encoder,
+    image: &RgbImage,
+    time_s: f64,
+) -> Result<(Vec<Vec<u8>>, bool), String> {
+    let mut buf = Vec::new();
+    rgb_to_i420(image, &mut buf);
+    let yuv = YUVBuffer::from_vec(buf, image.width() as usize, image.height() as usize);
+    let ts = openh264::Timestamp::from_millis((time_s.max(0.0) * 1000.0).round() as u64);
+    let bs = encoder.encode_at(&yuv, ts).map_err(|e| e.to_string())?;
+    let sync = matches!(bs.frame_type(), openh264::encoder::FrameType::IDR);
+    let mut nals: Vec<Vec<u8>> = Vec::new();
+    for l in 0..bs.num_layers() {
+        let Some(layer) = bs.layer(l) else { continue };
+        for n in 0..layer.nal_count() {
+            if let Some(nal) = layer.nal_unit(n) {
+                nals.push(strip_start_code(nal).to_vec());
+            }
+        }
+    }
+    Ok((nals, sync))
 }
 
 /// Removes an Annex B start code (`00 00 01` or `00 00 00 01`) from the front of a NAL unit.

@@ -7,8 +7,8 @@
 //! | path | what |
 //! |---|---|
 //! | `/` | the operator page: annotated frame, decision banner, counter, source, confidence, distance, height, strip chart, event log (one self-contained HTML file, no external resources) |
-//! | `/api/state` | JSON: counts, the latest record and the last [`WebConfig::history`] records |
-//! | `/api/records` | Server-Sent Events: every record as an `event: record` with the JSON of [`record_value`]; `event: lagged` with `{"skipped": n}` when this client fell behind |
+//! | `/api/state` | JSON: counts, `source` (the scenario or source being run, or null), `ended` (true once the run has ended), the latest record and the last [`WebConfig::history`] records |
+//! | `/api/records` | Server-Sent Events: every record as an `event: record` with the JSON of [`record_value`]; `event: lagged` with `{"skipped": n}` when this client fell behind; `event: source` with `{"source": name}` when the source is named ([`WebSink::set_source`]); `event: ended` with `{"ended": true}` when the run ends ([`WebSink::end`]) |
 //! | `/api/frame.jpg` | the latest frame, annotated, as JPEG (404 before the first frame) |
 //! | `/api/stream.mjpg` | the frames as `multipart/x-mixed-replace` MJPEG |
 //!
@@ -24,7 +24,7 @@
 
 use std::collections::VecDeque;
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 
@@ -136,7 +136,12 @@ pub(crate) struct Shared {
     pub(crate) cfg: WebConfig,
     /// When this server started, Unix ms: tells a page that sequence numbers restarted.
     pub(crate) instance: u64,
-    pub(crate) records: broadcast::Sender<Arc<str>>,
+    /// Server-Sent Events: the event's name and its JSON text.
+    pub(crate) records: broadcast::Sender<(&'static str, Arc<str>)>,
+    /// The scenario or source being run, as the page names it.
+    pub(crate) source: Mutex<Option<String>>,
+    /// Whether the run has ended (no more records will come).
+    pub(crate) ended: AtomicBool,
     pub(crate) recent: Mutex<VecDeque<Arc<Value>>>,
     pub(crate) latest_frame: Mutex<Option<Arc<RawFrame>>>,
     /// Sequence number of the newest frame (0: none yet).
@@ -211,6 +216,8 @@ impl WebSink {
             cfg,
             instance,
             records,
+            source: Mutex::new(None),
+            ended: AtomicBool::new(false),
             recent: Mutex::new(VecDeque::new()),
             latest_frame: Mutex::new(None),
             frame_seq,
@@ -280,7 +287,7 @@ impl WebSink {
         };
         drop(evicted);
         // No subscriber is not an error: nobody is watching.
-        let _ = sh.records.send(text);
+        let _ = sh.records.send(("record", text));
         if let Some(im) = image {
             sh.images.fetch_add(1, Ordering::Relaxed);
             let raw = Arc::new(RawFrame {
@@ -294,6 +301,30 @@ impl WebSink {
             drop(old);
             sh.frame_seq.send_replace(seq);
         }
+    }
+
+    /// Names the scenario or source being run (a directory, a video, a
+    /// stream), shown by the page; an open page is told at once.
+    pub fn set_source(&self, name: &str) {
+        *lock(&self.shared.source) = Some(name.to_string());
+        let text = serde_json::json!({ "source": name }).to_string();
+        let _ = self.shared.records.send(("source", text.into()));
+    }
+
+    /// Marks the run as ended: `/api/state` says `"ended": true` and open
+    /// pages get an `ended` event (the page then shows "ended", not "live").
+    /// Records published later still show, but the flag stays.
+    pub fn end(&self) {
+        self.shared.ended.store(true, Ordering::Relaxed);
+        let _ = self
+            .shared
+            .records
+            .send(("ended", Arc::from("{\"ended\":true}")));
+    }
+
+    /// Whether [`WebSink::end`] was called.
+    pub fn ended(&self) -> bool {
+        self.shared.ended.load(Ordering::Relaxed)
     }
 
     /// The counters.

@@ -74,6 +74,8 @@ async fn state(State(sh): State<Arc<Shared>>) -> Response {
         "instance": sh.instance,
         "stats": sh.stats(),
         "history": sh.cfg.history,
+        "source": lock(&sh.source).clone(),
+        "ended": sh.ended.load(Ordering::Relaxed),
         "latest": recent.last(),
         "frame": frame,
         "recent": recent,
@@ -125,7 +127,7 @@ async fn records(
     let guard = ClientGuard::new(&sh, false);
     let stream = futures_util::stream::unfold((rx, guard), |(mut rx, guard)| async move {
         let event = match rx.recv().await {
-            Ok(text) => Event::default().event("record").data(&*text),
+            Ok((kind, text)) => Event::default().event(kind).data(&*text),
             Err(broadcast::error::RecvError::Lagged(n)) => {
                 guard.shared.skipped.fetch_add(n, Ordering::Relaxed);
                 Event::default()

@@ -431,3 +431,39 @@ fn a_taken_address_is_a_clear_error() {
     let e = WebSink::start(WebConfig::at("not an address")).unwrap_err();
     assert!(e.to_string().contains("not an address"), "{e}");
 }
+
+#[test]
+fn the_page_is_told_the_source_and_when_the_run_ends() {
+    let sink = start(local());
+    let fresh = get_json(sink.addr(), "/api/state");
+    assert!(fresh["source"].is_null());
+    assert_eq!(fresh["ended"], false);
+    let mut sse = open_sse(sink.addr());
+    wait_for_clients(&sink, 1, 0);
+    sink.set_source("examples/tiny_clear");
+    sink.publish(&record(0, 1, Decision::Standby), None);
+    assert!(!sink.ended());
+    sink.end();
+    assert!(sink.ended());
+    let events: Vec<(String, String)> = (0..3).map(|_| next_event(&mut sse)).collect();
+    let names: Vec<&str> = events.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["source", "record", "ended"]);
+    let src: serde_json::Value = serde_json::from_str(&events[0].1).unwrap();
+    assert_eq!(src["source"], "examples/tiny_clear");
+    let end: serde_json::Value = serde_json::from_str(&events[2].1).unwrap();
+    assert_eq!(end["ended"], true);
+    // A page opened later learns both from /api/state.
+    let s = get_json(sink.addr(), "/api/state");
+    assert_eq!(s["source"], "examples/tiny_clear");
+    assert_eq!(s["ended"], true);
+    // The page shows them: the source's name and "ended" instead of "live".
+    let (_, _, body) = get(sink.addr(), "/");
+    let page = String::from_utf8(body).unwrap();
+    for needle in [
+        "addEventListener(\"ended\"",
+        "addEventListener(\"source\"",
+        "\"ended\"",
+    ] {
+        assert!(page.contains(needle), "page lacks {needle}");
+    }
+}
