@@ -365,7 +365,7 @@ mod tests {
     #[test]
     fn annotate_takes_an_mp4_or_a_directory_and_refuses_the_rest() {
         let d = temp_dir("annotate");
-        let t = |p: &Path| annotate_target(p).map_err(|e| e.to_string());
+        let t = |p: &Path| annotate_target(p).map_err(|e| format!("{e:#}"));
         assert_eq!(t(&d.join("a.mp4")), Ok(AnnotateTarget::Mp4));
         assert_eq!(t(&d.join("A.MP4")), Ok(AnnotateTarget::Mp4));
         assert_eq!(t(&d.join("review")), Ok(AnnotateTarget::Dir));

@@ -83,6 +83,16 @@ fn as_f64(v: &Value) -> Value {
     }
 }
 
+/// Equal values; numbers within a few units in the last place (the two
+/// float parsers, the CSV reader's and serde_json's, may round the same
+/// shortest decimal differently by one unit).
+fn same(a: &Value, b: &Value) -> bool {
+    match (a.as_f64(), b.as_f64()) {
+        (Some(x), Some(y)) => (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1.0),
+        _ => a == b,
+    }
+}
+
 #[test]
 fn jsonl_has_the_results_fields_and_the_note_of_every_frame() {
     let dir = out_dir("jsonl");
@@ -115,7 +125,11 @@ fn jsonl_has_the_results_fields_and_the_note_of_every_frame() {
             let v = obj
                 .get(name)
                 .unwrap_or_else(|| panic!("{name} missing: {line}"));
-            assert_eq!(as_f64(v), cell_json(name, cell), "{name} in {line}");
+            let want = cell_json(name, cell);
+            assert!(
+                same(&as_f64(v), &want),
+                "{name} in {line}: {v} against {want}"
+            );
         }
         let want_note = if log[note].is_empty() {
             Value::Null
@@ -190,7 +204,10 @@ fn without_telemetry(dir: &Path) -> PathBuf {
         std::fs::create_dir_all(sc.join(sub)).unwrap();
         for e in std::fs::read_dir(tiny().join(sub)).unwrap() {
             let p = e.unwrap().path();
-            std::fs::copy(&p, sc.join(sub).join(p.file_name().unwrap())).unwrap();
+            // Files only: a reference cache folder may sit beside the images.
+            if p.is_file() {
+                std::fs::copy(&p, sc.join(sub).join(p.file_name().unwrap())).unwrap();
+            }
         }
     }
     for f in ["camera.json", "runway.json"] {

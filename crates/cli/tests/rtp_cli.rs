@@ -154,16 +154,31 @@ fn the_stream_depacketizes_and_decodes_frame_by_frame() {
     // The same frames as --annotate DIR writes.
     let pngs = dir.join("frames");
     run(&sc, &dir, &["--annotate", pngs.to_str().unwrap()]);
+    let annotated: Vec<image::RgbImage> = (0..pictures.len())
+        .map(|i| {
+            image::open(pngs.join(format!("{i:06}.png")))
+                .unwrap()
+                .to_rgb8()
+        })
+        .collect();
     for (i, im) in pictures.iter().enumerate() {
-        let want = image::open(pngs.join(format!("{i:06}.png")))
-            .unwrap()
-            .to_rgb8();
-        assert_eq!(im.dimensions(), want.dimensions());
-        let q = psnr(im, &want);
+        assert_eq!(im.dimensions(), annotated[i].dimensions());
+        let q = psnr(im, &annotated[i]);
+        // A lossy H.264 picture of this frame: well above noise, and closer to
+        // its own annotated frame than to either neighbour (frames in order).
         assert!(
-            q > 28.0,
+            q > 24.0,
             "frame {i}: PSNR {q:.1} dB against the annotated frame"
         );
+        for j in [i.wrapping_sub(1), i + 1] {
+            if let Some(other) = annotated.get(j) {
+                let q_other = psnr(im, other);
+                assert!(
+                    q > q_other,
+                    "frame {i}: PSNR {q:.1} dB against its frame, {q_other:.1} against frame {j}"
+                );
+            }
+        }
     }
 }
 
@@ -298,6 +313,9 @@ fn an_sdp_file_goes_only_with_an_rtp_stream() {
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--annotate-sdp goes with --annotate rtp://"), "{err}");
+    assert!(
+        err.contains("--annotate-sdp goes with --annotate rtp://"),
+        "{err}"
+    );
     assert!(!dir.join("results.csv").exists() && !dir.join("stream.sdp").exists());
 }

@@ -723,7 +723,7 @@ fn a_missing_value_is_an_empty_cell_except_the_box_which_stays_minus_one() {
         time_s: None,
     };
     let p = d.path().join("results.csv");
-    write_results(&p, &[row.clone()]).unwrap();
+    write_results(&p, std::slice::from_ref(&row)).unwrap();
     let mut rd = csv::Reader::from_path(&p).unwrap();
     let head: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();
     assert_eq!(head.last().map(String::as_str), Some("time_s"), "{head:?}");
