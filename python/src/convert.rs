@@ -429,6 +429,10 @@ pub fn result_row(i: usize, rec: &Bound<'_, PyAny>) -> PyResult<ResultRow> {
         reference: count("reference")?,
         inliers: count("inliers")?,
         pose,
+        time_s: match opt("time_s")? {
+            Some(v) => Some(number(&what("time_s"), &v)?),
+            None => None,
+        },
     })
 }
 

@@ -113,7 +113,7 @@ impl PyMonitor {
         let library = ReferenceLibrary::load_with_cache(
             &refs,
             &references,
-            &cfg.sift.reference_params(cfg.threads),
+            cfg.reference_features(),
             cfg.sift.cache,
             &limits,
         )
