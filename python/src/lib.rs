@@ -63,7 +63,13 @@ fn load_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<Config> {
         None => Config::default(),
         Some(c) if c.is_none() => Config::default(),
         Some(c) => match c.cast::<PyDict>() {
-            Ok(d) => Config::from_toml_str(&config_toml(d)?).map_err(err)?,
+            Ok(d) => Config::from_toml_str(&config_toml(d)?).map_err(|e| match e {
+                // The text has no file: name the dict instead of an empty path.
+                glidepath_monitor::MonitorError::Config { message, .. } => {
+                    GlidepathError::new_err(format!("config (a dict): {message}"))
+                }
+                other => err(other),
+            })?,
             Err(_) => {
                 let path: PathBuf = c.extract().map_err(|_| {
                     PyTypeError::new_err(format!(
@@ -75,8 +81,7 @@ fn load_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<Config> {
             }
         },
     };
-    cfg.validate()
-        .map_err(|m| GlidepathError::new_err(format!("configuration: {m}")))?;
+    // Both readers have validated it; the defaults are valid.
     Ok(cfg)
 }
 

@@ -221,11 +221,14 @@ def test_telemetry_errors(nominal):
         m.step(None, dict(t, lat_deg="51"))
     with pytest.raises(TypeError, match="expected a dict or None, got list"):
         m.step(None, [1, 2])
-    # Unknown speed and track: None, NaN or left out.
-    for unknown in (dict(t, ground_speed_mps=None), dict(t, track_deg=math.nan)):
-        rec = m.step(None, unknown)
-        assert rec["flight_path_point"] is None
-    assert m.step(None, t)["flight_path_point"] is not None
+    # An unknown track (None, NaN or left out) places no flight-path point; an
+    # unknown ground speed does not stop the track from placing it.
+    no_track = {k: v for k, v in t.items() if k != "track_deg"}
+    for unknown in (dict(t, track_deg=None), dict(t, track_deg=math.nan), no_track):
+        assert m.step(None, unknown)["flight_path_point"] is None
+    known = m.step(None, t)["flight_path_point"]
+    assert known is not None
+    assert m.step(None, dict(t, ground_speed_mps=None))["flight_path_point"] == known
 
 
 def test_config(nominal, tmp_path):
@@ -234,7 +237,7 @@ def test_config(nominal, tmp_path):
     glidepath.Monitor(cam, refs, config={"threads": 1, "decision": {"mode": "paper"}})
     with pytest.raises(glidepath.GlidepathError, match="thredas"):
         glidepath.Monitor(cam, refs, config={"thredas": 1})
-    with pytest.raises(glidepath.GlidepathError, match="configuration: "):
+    with pytest.raises(glidepath.GlidepathError, match=r"config \(a dict\): key `threads`: must be"):
         glidepath.Monitor(cam, refs, config={"threads": 0})
     with pytest.raises(ValueError, match=r"config\['sift'\]: None has no TOML form"):
         glidepath.Monitor(cam, refs, config={"sift": None})
