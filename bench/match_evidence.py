@@ -23,7 +23,7 @@ normalisation glidepath applies to both):
 polygon (blue) and the frame points of the best reference's correct matches
 (green), labelled with their count.
 
-This is the measurement behind docs/monitor.md, "Session 8: pooled matches".
+This is the measurement behind docs/monitor.md, "Pooled matches (`detect.pool_frames`)".
 Needs numpy and opencv-contrib-python-headless.
 """
 import argparse
