@@ -360,6 +360,13 @@ pub fn execute_with(
     // Frames.
     // A given --fps is a positive rate (checked above).
     let fps = args.fps.unwrap_or(30.0);
+    // The rate the annotated output is made for (the encoder's rate control,
+    // an RTP stream's IDR period and its SDP): --fps, else the telemetry's
+    // or the video's own rate.
+    let mut sink_fps = args
+        .fps
+        .or_else(|| tel_sorted.as_deref().and_then(rows_fps))
+        .unwrap_or(fps);
     let (total, frames): (Option<u64>, Box<dyn Iterator<Item = FrameItem>>) = match frames_src {
         FrameSource::Images(paths) => {
             let n = paths.len() as u64;
@@ -396,6 +403,12 @@ pub fn execute_with(
                     camera.height
                 );
             }
+            if args.fps.is_none() {
+                sink_fps = reader
+                    .mean_fps()
+                    .and_then(plausible_fps)
+                    .unwrap_or(sink_fps);
+            }
             let n = reader.frame_count() as u64;
             let mut next_index = 0u64;
             let mut failed = false;
@@ -427,7 +440,7 @@ pub fn execute_with(
         }
     };
 
-    let mut annotate = open_annotate(args, camera.width, camera.height, fps)?;
+    let mut annotate = open_annotate(args, camera.width, camera.height, sink_fps)?;
 
     let out_err = |what: &str| {
         format!(
@@ -612,6 +625,27 @@ fn check_run_outputs(args: &Args, inputs: &Inputs) -> anyhow::Result<()> {
     }
 }
 
+/// The frame rate of telemetry rows sorted by time: one over the median
+/// positive interval, `None` with fewer than two distinct times.
+fn rows_fps(rows: &[glidepath_io::TelemetryRow]) -> Option<f64> {
+    let mut dt: Vec<f64> = rows
+        .windows(2)
+        .map(|w| w[1].time_s - w[0].time_s)
+        .filter(|d| d.is_finite() && *d > 0.0)
+        .collect();
+    if dt.is_empty() {
+        return None;
+    }
+    dt.sort_by(f64::total_cmp);
+    let fps = 1.0 / dt[dt.len() / 2];
+    plausible_fps(fps)
+}
+
+/// `fps` if it is a rate a video writer takes (above 0, at most 1000).
+fn plausible_fps(fps: f64) -> Option<f64> {
+    (fps.is_finite() && fps > 0.0 && fps <= 1000.0).then_some(fps)
+}
+
 /// The `--annotate` output: an MP4 file, a PNG directory or an RTP stream.
 fn open_annotate(
     args: &Args,
@@ -746,5 +780,17 @@ mod tests {
         let (m, p) = mean_p95(&v);
         assert_eq!(m, 50.5);
         assert_eq!(p, 95.0);
+    }
+
+    #[test]
+    fn the_rows_rate_is_their_median_interval() {
+        let rows: Vec<TelemetryRow> = [0.0, 0.2, 0.4, 0.4, 0.6, 1.6, 1.8].map(row).to_vec();
+        // Intervals 0.2 (four), 1.0 (one); the repeated time is skipped.
+        let f = rows_fps(&rows).unwrap();
+        assert!((f - 5.0).abs() < 1e-9, "{f}");
+        assert_eq!(rows_fps(&[row(1.0)]), None);
+        assert_eq!(rows_fps(&[row(1.0), row(1.0)]), None);
+        // Faster than any video writer takes: no rate.
+        assert_eq!(rows_fps(&[row(0.0), row(1e-4)]), None);
     }
 }

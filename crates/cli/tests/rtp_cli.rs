@@ -94,7 +94,10 @@ fn the_stream_depacketizes_and_decodes_frame_by_frame() {
     let packets = packets.join().unwrap();
     assert!(String::from_utf8_lossy(&out.stdout).contains(&format!("annotated: {url}")));
 
-    // The SDP that players open: glidepath's own reader takes it.
+    // The SDP that players open: glidepath's own reader takes it, and it
+    // gives the scenario's frame rate (its telemetry's), not a default.
+    let text = std::fs::read_to_string(&sdp).unwrap();
+    assert!(text.contains(&format!("a=framerate:{FPS}\r\n")), "{text}");
     match read_sdp(&sdp).unwrap() {
         StreamSource::Rtp {
             bind,

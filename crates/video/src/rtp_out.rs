@@ -189,6 +189,12 @@ pub fn sdp_text(dest: SocketAddr, fps: f64, parameter_sets: Option<(&[u8], &[u8]
         SocketAddr::V4(a) => ("IP4", a.ip().to_string()),
         SocketAddr::V6(a) => ("IP6", a.ip().to_string()),
     };
+    // A rate measured from timestamps (9.999999999999996): two decimals, no
+    // trailing zeros (10, 29.97).
+    let fps = format!("{:.2}", fps)
+        .trim_end_matches('0')
+        .trim_end_matches('.')
+        .to_string();
     let mut fmtp = "packetization-mode=1".to_string();
     if let Some((sps, pps)) = parameter_sets {
         if sps.len() >= 4 {
@@ -586,6 +592,18 @@ mod tests {
             assert!(s.lines().any(|l| l == line), "{line} not in\n{s}");
         }
         assert!(sdp_text("[::1]:5004".parse().unwrap(), 30.0, None).contains("c=IN IP6 ::1\r\n"));
+        // A measured rate is written short.
+        let d = "127.0.0.1:5004".parse().unwrap();
+        for (fps, text) in [
+            (9.999999999999996, "10"),
+            (29.97002997, "29.97"),
+            (12.5, "12.5"),
+        ] {
+            assert!(
+                sdp_text(d, fps, None).contains(&format!("a=framerate:{text}\r\n")),
+                "{fps}"
+            );
+        }
     }
 
     #[test]
