@@ -1,7 +1,9 @@
 //! Python objects to the workspace's types and back. Every refusal names the
 //! argument and, for dicts, the key.
 
-use glidepath_io::{Camera, Decision, PoseEstimate, ResultRow, Source, TelemetryRow};
+use glidepath_io::{
+    Camera, Decision, PoseEstimate, ResultRow, Source, TelemetryRow, TELEMETRY_COLUMNS,
+};
 use glidepath_monitor::{FrameRecord, TelemetrySample};
 use image::RgbImage;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -66,21 +68,6 @@ pub fn frame_image(frame: &Bound<'_, PyAny>, camera: &Camera) -> PyResult<RgbIma
     RgbImage::from_raw(camera.width, camera.height, raw)
         .ok_or_else(|| PyValueError::new_err("frame: the pixels do not fill the image"))
 }
-
-/// The telemetry dict's keys.
-const TELEMETRY_KEYS: [&str; 11] = [
-    "time_s",
-    "lat_deg",
-    "lon_deg",
-    "alt_m",
-    "roll_deg",
-    "pitch_deg",
-    "heading_deg",
-    "ground_speed_mps",
-    "track_deg",
-    "landing_active",
-    "frame",
-];
 
 /// A telemetry dict, read; the sample's time is the dict's `time_s` when it
 /// has one, else the frame's.
@@ -162,10 +149,10 @@ pub fn telemetry_sample(t: &Bound<'_, PyAny>) -> PyResult<DictTelemetry> {
                 type_name(&key)
             ))
         })?;
-        if !TELEMETRY_KEYS.contains(&name.as_str()) {
+        if !TELEMETRY_COLUMNS.contains(&name.as_str()) {
             return Err(PyValueError::new_err(format!(
                 "telemetry: unknown key '{name}' (known: {})",
-                TELEMETRY_KEYS.join(", ")
+                TELEMETRY_COLUMNS.join(", ")
             )));
         }
     }
